@@ -1,0 +1,241 @@
+"""Narrow phase: contacts between the rounded corners and edges of candidate pairs.
+
+Second stage of the cycle, every step.  A block is its core polygon (corner centres)
+grown by its rounding radius r, so for a corner centre c of block a the contact with
+block b is the nearest point q of b's core outline:
+
+    q inside an edge  -> corner-edge,   gap = (c - q).n_edge - ra - rb, normal = n_edge
+    q at a corner     -> corner-corner, gap = |c - q| - ra - rb,        normal = (c - q)/|c - q|
+
+which is UDEC's rounding: one formula, a unique normal that turns continuously as a
+corner rolls over another corner.  A disc is a block with one core point and r = its
+radius.  An edge against an edge is two corner-edge contacts, one at each end of the
+shared segment, each carrying half its length.
+"""
+
+import numpy as np
+from numba import njit
+
+from ..state import BlockFlag, ContactKind
+
+_DISC = int(BlockFlag.DISC)
+_CE = int(ContactKind.CORNER_EDGE)
+_CC = int(ContactKind.CORNER_CORNER)
+# A nearest point within this fraction of an edge's ends counts as the corner: shared
+# by both sides of a pair, so a flush corner is found by exactly one of them.
+END_TOLERANCE = 1e-9
+# Edges within this angle of antiparallel share their overlap as contact length; the
+# share fades linearly to zero at this angle, so the stiffness stays continuous.
+PARALLEL_DEGREES = 10.0
+_COS_PARALLEL = np.cos(np.radians(PARALLEL_DEGREES))
+
+
+@njit(cache=True)
+def place_vertices(pos, angle, vert_local, core_local, vert_start, vert_world, core_world):
+    """World coordinates of polygon and core vertices (m), written in place.
+
+    pos: float64[n, 2] (m); angle: float64[n] (rad); *_local, *_world: float64[m, 2] (m).
+    """
+    for i in range(len(angle)):
+        c = np.cos(angle[i])
+        s = np.sin(angle[i])
+        for v in range(vert_start[i], vert_start[i + 1]):
+            x, y = vert_local[v, 0], vert_local[v, 1]
+            vert_world[v, 0] = pos[i, 0] + c * x - s * y
+            vert_world[v, 1] = pos[i, 1] + s * x + c * y
+            x, y = core_local[v, 0], core_local[v, 1]
+            core_world[v, 0] = pos[i, 0] + c * x - s * y
+            core_world[v, 1] = pos[i, 1] + s * x + c * y
+
+
+@njit(cache=True)
+def _param(cx, cy, px, py, qx, qy):
+    """Parameter t of the projection of c on the line p -> q (0 at p, 1 at q)."""
+    ex = qx - px
+    ey = qy - py
+    return ((cx - px) * ex + (cy - py) * ey) / (ex * ex + ey * ey)
+
+
+@njit(cache=True)
+def _interior(t):
+    return END_TOLERANCE < t < 1.0 - END_TOLERANCE
+
+
+@njit(cache=True)
+def _next(v, start, end):
+    return v + 1 if v + 1 < end else start
+
+
+@njit(cache=True)
+def _prev(v, start, end):
+    return v - 1 if v > start else end - 1
+
+
+@njit(cache=True)
+def _side(cx, cy, px, py, qx, qy):
+    """Signed distance of c from the line p -> q, positive outside a CCW polygon."""
+    ex = qx - px
+    ey = qy - py
+    return ((cx - px) * ey - (cy - py) * ex) / np.sqrt(ex * ex + ey * ey)
+
+
+@njit(cache=True)
+def _shared_length(vw, e0, e1, f0, f1):
+    """Overlap (m) of edge e0->e1 with the antiparallel edge f0->f1, weighted by how
+    nearly antiparallel they are (1 when exactly, 0 beyond PARALLEL_DEGREES)."""
+    ex = vw[e1, 0] - vw[e0, 0]
+    ey = vw[e1, 1] - vw[e0, 1]
+    fx = vw[f1, 0] - vw[f0, 0]
+    fy = vw[f1, 1] - vw[f0, 1]
+    le = np.sqrt(ex * ex + ey * ey)
+    lf = np.sqrt(fx * fx + fy * fy)
+    cos = -(ex * fx + ey * fy) / (le * lf)
+    if cos <= _COS_PARALLEL:
+        return 0.0
+    weight = (cos - _COS_PARALLEL) / (1.0 - _COS_PARALLEL)
+    ux = fx / lf
+    uy = fy / lf
+    s0 = (vw[e0, 0] - vw[f0, 0]) * ux + (vw[e0, 1] - vw[f0, 1]) * uy
+    s1 = (vw[e1, 0] - vw[f0, 0]) * ux + (vw[e1, 1] - vw[f0, 1]) * uy
+    overlap = min(max(s0, s1), lf) - max(min(s0, s1), 0.0)
+    return weight * max(overlap, 0.0)
+
+
+@njit(cache=True)
+def _corner_contacts(ia, ib, vert_start, core_world, vert_world, convex, corner_length,
+                     radius, flags, bbox, tol, slot, out_i, out_f):
+    """Contacts of every convex corner of block ia against block ib, written from row
+    `slot` of out_i (a, b, corner, feature, kind) and out_f (nx, ny, px, py, gap,
+    length).  Returns the next free row."""
+    sa, ea = vert_start[ia], vert_start[ia + 1]
+    sb, eb = vert_start[ib], vert_start[ib + 1]
+    a_disc = (flags[ia] & _DISC) != 0
+    b_disc = (flags[ib] & _DISC) != 0
+    ra, rb = radius[ia], radius[ib]
+    cw = core_world
+    for i in range(sa, ea):
+        if not convex[i]:
+            continue
+        cx, cy = cw[i, 0], cw[i, 1]
+        if (cx + ra < bbox[ib, 0] or cx - ra > bbox[ib, 2] or cy + ra < bbox[ib, 1]
+                or cy - ra > bbox[ib, 3]):
+            continue
+        # nearest point of b's core outline
+        kind = _CC
+        feature = sb
+        t_best = 0.0
+        if not b_disc:
+            d2_best = np.inf
+            for j in range(sb, eb):
+                k = _next(j, sb, eb)
+                t = _param(cx, cy, cw[j, 0], cw[j, 1], cw[k, 0], cw[k, 1])
+                tc = min(max(t, 0.0), 1.0)
+                qx = cw[j, 0] + tc * (cw[k, 0] - cw[j, 0])
+                qy = cw[j, 1] + tc * (cw[k, 1] - cw[j, 1])
+                d2 = (cx - qx) ** 2 + (cy - qy) ** 2
+                if d2 < d2_best:
+                    d2_best, feature, t_best = d2, j, t
+            if _interior(t_best):
+                kind = _CE
+            elif t_best >= 1.0 - END_TOLERANCE:
+                feature = _next(feature, sb, eb)
+        if kind == _CE:
+            k = _next(feature, sb, eb)
+            ex = cw[k, 0] - cw[feature, 0]
+            ey = cw[k, 1] - cw[feature, 1]
+            le = np.sqrt(ex * ex + ey * ey)
+            nx, ny = ey / le, -ex / le
+            gap = (cx - cw[feature, 0]) * nx + (cy - cw[feature, 1]) * ny - ra - rb
+        else:
+            dx = cx - cw[feature, 0]
+            dy = cy - cw[feature, 1]
+            d = np.sqrt(dx * dx + dy * dy)
+            inside = False
+            if not b_disc:
+                kp = _prev(feature, sb, eb)
+                kn = _next(feature, sb, eb)
+                s1 = _side(cx, cy, cw[kp, 0], cw[kp, 1], cw[feature, 0], cw[feature, 1])
+                s2 = _side(cx, cy, cw[feature, 0], cw[feature, 1], cw[kn, 0], cw[kn, 1])
+                inside = max(s1, s2) < 0.0 if convex[feature] else min(s1, s2) < 0.0
+            if d > 1e-300:
+                nx, ny = dx / d, dy / d
+            else:
+                nx, ny = 1.0, 0.0
+            if inside:
+                nx, ny, d = -nx, -ny, -d
+            gap = d - ra - rb
+        if gap > tol:
+            continue
+        if kind == _CC:
+            # the same touch may be b's corner against a's edge: then b reports it
+            reported_by_b = False
+            if convex[feature] and not a_disc:
+                ip = _prev(i, sa, ea)
+                inx = _next(i, sa, ea)
+                fx, fy = cw[feature, 0], cw[feature, 1]
+                if _interior(_param(fx, fy, cw[ip, 0], cw[ip, 1], cw[i, 0], cw[i, 1])):
+                    reported_by_b = True
+                if _interior(_param(fx, fy, cw[i, 0], cw[i, 1], cw[inx, 0], cw[inx, 1])):
+                    reported_by_b = True
+            if reported_by_b or ia > ib:
+                continue
+        # contact length: half the overlap of each edge at this corner with b's edge(s)
+        length = 0.0
+        if not (a_disc or b_disc):
+            ip = _prev(i, sa, ea)
+            inx = _next(i, sa, ea)
+            if kind == _CE:
+                f0, f1 = feature, _next(feature, sb, eb)
+                length = 0.5 * (_shared_length(vert_world, ip, i, f0, f1)
+                                + _shared_length(vert_world, i, inx, f0, f1))
+            else:
+                kp = _prev(feature, sb, eb)
+                kn = _next(feature, sb, eb)
+                length = 0.5 * (
+                    max(_shared_length(vert_world, ip, i, kp, feature),
+                        _shared_length(vert_world, ip, i, feature, kn))
+                    + max(_shared_length(vert_world, i, inx, kp, feature),
+                          _shared_length(vert_world, i, inx, feature, kn)))
+            length = max(length, corner_length[i])
+        elif a_disc:
+            length = corner_length[i]
+        else:
+            length = min(corner_length[i], corner_length[sb])
+        out_i[slot, 0] = ia
+        out_i[slot, 1] = ib
+        out_i[slot, 2] = i
+        out_i[slot, 3] = feature
+        out_i[slot, 4] = kind
+        out_f[slot, 0] = nx
+        out_f[slot, 1] = ny
+        out_f[slot, 2] = cx - nx * (ra + 0.5 * gap)
+        out_f[slot, 3] = cy - ny * (ra + 0.5 * gap)
+        out_f[slot, 4] = gap
+        out_f[slot, 5] = length
+        slot += 1
+    return slot
+
+
+@njit(cache=True)
+def narrow_phase(pairs, vert_start, core_world, vert_world, convex, corner_length, radius,
+                 flags, bbox, tol):
+    """All contacts with gap below `tol` (m) between the candidate pairs.
+
+    pairs: int64[p, 2] block ids; vertex arrays as in state.Blocks.
+    Returns (ints int64[c, 5]: a, b, corner, feature, kind;
+             floats float64[c, 6]: normal x, y, point x, y, gap, length).
+    """
+    n_slots = 0
+    for p in range(len(pairs)):
+        i, j = pairs[p, 0], pairs[p, 1]
+        n_slots += vert_start[i + 1] - vert_start[i] + vert_start[j + 1] - vert_start[j]
+    out_i = np.empty((n_slots, 5), dtype=np.int64)
+    out_f = np.empty((n_slots, 6))
+    slot = 0
+    for p in range(len(pairs)):
+        i, j = pairs[p, 0], pairs[p, 1]
+        slot = _corner_contacts(i, j, vert_start, core_world, vert_world, convex,
+                                corner_length, radius, flags, bbox, tol, slot, out_i, out_f)
+        slot = _corner_contacts(j, i, vert_start, core_world, vert_world, convex,
+                                corner_length, radius, flags, bbox, tol, slot, out_i, out_f)
+    return out_i[:slot], out_f[:slot]

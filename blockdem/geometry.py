@@ -1,0 +1,169 @@
+"""Polygon geometry of one block: validation, orientation, exact mass properties and the
+rounded-corner core.
+
+Everything here is plain NumPy on one polygon at a time; it runs when blocks are built,
+never inside a time step.  Imports nothing of blockdem but its errors.
+"""
+
+import numpy as np
+
+from .errors import GeometryError
+
+
+def as_polygon(vertices, name="polygon"):
+    """Validated copy of `vertices` as float64[n, 2], counter-clockwise, no repeated or
+    collinear points.
+
+    Clockwise input is accepted and reordered.  Raises GeometryError naming the culprit
+    for non-finite coordinates, fewer than three distinct vertices, zero area or a
+    self-intersecting outline.
+    """
+    v = np.asarray(vertices, dtype=float)
+    if v.ndim != 2 or v.shape[1] != 2:
+        raise GeometryError(f"{name}: vertices must have shape (n, 2), got {v.shape}")
+    bad = np.flatnonzero(~np.isfinite(v).all(axis=1))
+    if bad.size:
+        raise GeometryError(f"{name}: vertex {bad[0]} is not finite: {v[bad[0]].tolist()}")
+    if len(v) > 1 and np.allclose(v[0], v[-1]):
+        v = v[:-1]  # a closed ring repeats its first vertex
+    v = _drop_degenerate(v)
+    if len(v) < 3:
+        raise GeometryError(f"{name}: needs at least 3 distinct, non-collinear vertices")
+    area = signed_area(v)
+    scale = np.ptp(v, axis=0).max()
+    if abs(area) <= 1e-12 * scale * scale:
+        raise GeometryError(f"{name}: zero area")
+    if area < 0:
+        v = v[::-1].copy()
+    crossing = _first_self_intersection(v)
+    if crossing is not None:
+        i, j = crossing
+        raise GeometryError(f"{name}: self-intersecting, edge {i} crosses edge {j}")
+    return v
+
+
+def _drop_degenerate(v):
+    """Remove repeated vertices and vertices on a straight line between neighbours."""
+    keep = True
+    while keep and len(v) >= 3:
+        prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
+        e1, e2 = v - prev, nxt - v
+        cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+        size = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+        dup = np.linalg.norm(e1, axis=1) <= 1e-12 * max(np.ptp(v), 1e-300)
+        straight = (np.abs(cross) <= 1e-12 * size) & (np.einsum("ij,ij->i", e1, e2) > 0)
+        drop = dup | straight
+        keep = drop.any()
+        if keep:
+            v = v[~drop] if not drop.all() else v[:0]
+    return v
+
+
+def _first_self_intersection(v):
+    """(i, j) of the first pair of non-adjacent edges that touch, else None."""
+    n = len(v)
+    a, b = v, np.roll(v, -1, axis=0)
+    for i in range(n):
+        j = np.arange(i + 2, n)
+        if i == 0:
+            j = j[j != n - 1]
+        if j.size == 0:
+            continue
+        if _segments_touch(a[i], b[i], a[j], b[j]).any():
+            return i, int(j[_segments_touch(a[i], b[i], a[j], b[j])][0])
+    return None
+
+
+def _segments_touch(p, q, r, s):
+    """Whether segment pq touches each of the segments r[k]s[k] (closed segments)."""
+    def orient(a, b, c):
+        return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (
+            c[..., 0] - a[..., 0])
+
+    d1, d2 = orient(r, s, p), orient(r, s, q)
+    d3, d4 = orient(p, q, r), orient(p, q, s)
+    proper = (d1 * d2 < 0) & (d3 * d4 < 0)
+    eps = 1e-14 * max(np.ptp(np.vstack([p, q])), 1.0) ** 2
+
+    def on_segment(a, b, c, d):
+        inside = (np.minimum(a[..., 0], b[..., 0]) - 1e-12 <= c[..., 0]) & (
+            c[..., 0] <= np.maximum(a[..., 0], b[..., 0]) + 1e-12) & (
+            np.minimum(a[..., 1], b[..., 1]) - 1e-12 <= c[..., 1]) & (
+            c[..., 1] <= np.maximum(a[..., 1], b[..., 1]) + 1e-12)
+        return (np.abs(d) <= eps) & inside
+
+    touch = on_segment(r, s, p, d1) | on_segment(r, s, q, d2) | on_segment(p, q, r, d3) | on_segment(
+        p, q, s, d4)
+    return proper | touch
+
+
+def signed_area(v):
+    """Signed area of a polygon (m^2); positive when counter-clockwise."""
+    x, y = v[:, 0], v[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def mass_properties(v, density):
+    """Mass (kg), centroid (m) and polar moment of inertia about the centroid (kg m^2)
+    of a uniform polygon of `density` (kg/m^2 per metre of thickness), exact for any simple
+    polygon, convex or not (sum over the triangles fanned from the origin)."""
+    x0, y0 = v[:, 0], v[:, 1]
+    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
+    cross = x0 * y1 - x1 * y0
+    area = 0.5 * cross.sum()
+    cx = ((x0 + x1) * cross).sum() / (6.0 * area)
+    cy = ((y0 + y1) * cross).sum() / (6.0 * area)
+    # second moments about the origin, then shifted to the centroid (parallel axes)
+    ixx = ((y0 * y0 + y0 * y1 + y1 * y1) * cross).sum() / 12.0
+    iyy = ((x0 * x0 + x0 * x1 + x1 * x1) * cross).sum() / 12.0
+    polar = ixx + iyy - area * (cx * cx + cy * cy)
+    return density * area, np.array([cx, cy]), density * polar
+
+
+def rounded_core(v, radius):
+    """Corner centres of `v` rounded by `radius`: each vertex moved inward along its
+    bisector so that it lies `radius` from both adjacent edges (UDEC's rounding).
+
+    The block is then the core polygon grown by a disc of `radius` (a Minkowski sum), so
+    a corner against an edge and a corner against a corner both have
+    gap = distance(core A, core B) - rA - rB, continuous as blocks roll over corners.
+    Reflex corners come out sharp, as they should.  Raises GeometryError when `radius`
+    is too large for the shortest edge.
+    """
+    prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
+    e_in = v - prev
+    e_out = nxt - v
+    n_in = np.column_stack([-e_in[:, 1], e_in[:, 0]]) / np.linalg.norm(e_in, axis=1)[:, None]
+    n_out = np.column_stack([-e_out[:, 1], e_out[:, 0]]) / np.linalg.norm(e_out, axis=1)[:, None]
+    # inward normals of a counter-clockwise polygon; offset corner = v + r (n1+n2)/(1+n1.n2)
+    dot = np.einsum("ij,ij->i", n_in, n_out)
+    core = v + radius * (n_in + n_out) / (1.0 + dot)[:, None]
+    limit = max_rounding(v) / 0.4
+    if radius >= limit:
+        lengths = np.linalg.norm(e_out, axis=1)
+        raise GeometryError(f"rounding radius {radius:g} m is too large for an edge of "
+                            f"{lengths.min():g} m (limit {limit:g} m); choose a smaller rounding")
+    return core
+
+
+def convex_corners(v):
+    """bool[n]: which vertices of a counter-clockwise polygon are convex."""
+    prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
+    return _cross(v - prev, nxt - v) > 0
+
+
+def max_rounding(v):
+    """Largest rounding radius (m) the polygon's shortest edges allow, with a margin."""
+    prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
+    e_in, e_out = v - prev, nxt - v
+    ni = e_in / np.linalg.norm(e_in, axis=1)[:, None]
+    no = e_out / np.linalg.norm(e_out, axis=1)[:, None]
+    # tangent length per unit radius = tan(turn/2) = |sin| / (1 + cos) of the turning angle
+    per_r = np.abs(_cross(ni, no)) / (1.0 + np.einsum("ij,ij->i", ni, no))
+    per_r = np.maximum(per_r, 1e-12)
+    lengths = np.linalg.norm(e_out, axis=1)
+    return 0.4 * float(np.min(lengths / (per_r + np.roll(per_r, -1))))
+
+
+def _cross(a, b):
+    return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]

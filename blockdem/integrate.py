@@ -1,0 +1,81 @@
+"""Motion: fifth stage of the cycle, and the stable time step.
+
+Central differences (velocities at half steps, positions at whole steps):
+
+    v(t + dt/2) = v(t - dt/2) + (F(t) + m g - damping) / m * dt
+    x(t + dt)   = x(t) + v(t + dt/2) * dt
+
+with Cundall's local damping for static solutions: each component of the unbalanced
+force is reduced by alpha * |F| in the direction opposing the velocity (Cundall 1987;
+UDEC's default alpha = 0.8).  With alpha = 0 and no dashpots the scheme conserves
+energy to second order in dt.
+"""
+
+import numpy as np
+from numba import njit
+
+from .state import BlockFlag
+
+_FIXED = int(BlockFlag.FIXED)
+_REMOVED = int(BlockFlag.REMOVED)
+
+# Default time step as a fraction of the stable limit `stable_dt`.
+SAFETY_FACTOR = 0.5
+
+
+@njit(cache=True)
+def integrate(pos, vel, angle, omega, force, moment, mass, inv_mass, inv_inertia, flags,
+              load, gravity, dt, alpha):
+    """Advance every block one step in place; returns (max unbalanced force (N), mean
+    applied force (N)) over free blocks, the two halves of the static ratio.
+
+    pos, vel, force: float64[n, 2]; angle, omega, moment, mass, inv_mass, inv_inertia,
+    load: float64[n]; flags: int64[n]; gravity: float64[2] (m/s^2); dt: s; alpha: local
+    damping fraction in [0, 1).  Fixed blocks keep their (prescribed) velocity.
+    """
+    worst = 0.0
+    applied = 0.0
+    n_free = 0
+    for i in range(len(flags)):
+        f = flags[i]
+        if f & _REMOVED:
+            continue
+        if f & _FIXED:
+            pos[i, 0] += vel[i, 0] * dt
+            pos[i, 1] += vel[i, 1] * dt
+            angle[i] += omega[i] * dt
+            continue
+        fx = force[i, 0] + mass[i] * gravity[0]
+        fy = force[i, 1] + mass[i] * gravity[1]
+        m = moment[i]
+        worst = max(worst, np.sqrt(fx * fx + fy * fy))
+        applied += load[i] + mass[i] * np.sqrt(gravity[0] ** 2 + gravity[1] ** 2)
+        n_free += 1
+        if alpha > 0.0:
+            fx -= alpha * abs(fx) * np.sign(vel[i, 0])
+            fy -= alpha * abs(fy) * np.sign(vel[i, 1])
+            m -= alpha * abs(m) * np.sign(omega[i])
+        vel[i, 0] += fx * inv_mass[i] * dt
+        vel[i, 1] += fy * inv_mass[i] * dt
+        omega[i] += m * inv_inertia[i] * dt
+        pos[i, 0] += vel[i, 0] * dt
+        pos[i, 1] += vel[i, 1] * dt
+        angle[i] += omega[i] * dt
+    if n_free == 0:
+        return 0.0, 0.0
+    return worst, applied / n_free
+
+
+def stable_dt(mass, inertia, reach, perimeter, flags, stiffness):
+    """Stable limit of the central-difference step (s): 2 / omega_max, with omega_max^2
+    bounded per free block by (stiffness * perimeter) / m_eff, m_eff = min(m, I / R^2).
+
+    A block cannot carry more contact length than its perimeter, so kn * perimeter
+    bounds the stiffness acting on it, and I / R^2 covers rotation about the centroid.
+    Returns inf when nothing can move.  stiffness: the largest of kn, ks (Pa/m).
+    """
+    free = (flags & (_FIXED | _REMOVED)) == 0
+    if not free.any():
+        return np.inf
+    m_eff = np.minimum(mass[free], inertia[free] / reach[free] ** 2)
+    return float(2.0 * np.sqrt(np.min(m_eff / (stiffness * perimeter[free]))))

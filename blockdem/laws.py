@@ -1,0 +1,135 @@
+"""Contact laws and the force sum: third and fourth stages of the cycle.
+
+`coulomb` updates the force of every contact from the relative motion of its blocks
+(UDEC's Coulomb slip joint: linear springs per unit length after Cundall and Strack 1979,
+a tension cut-off, cohesion, and dilation while slipping).  `gather_forces` then sums
+the contact forces into forces and moments on the blocks.
+"""
+
+import numpy as np
+from numba import njit
+
+from .state import ContactState
+
+_BONDED = int(ContactState.BONDED)
+_SLIP = int(ContactState.SLIP)
+_OPEN = int(ContactState.OPEN)
+_BROKEN = int(ContactState.BROKEN)
+_SLIPPED = int(ContactState.SLIPPED)
+_OPENED = int(ContactState.OPENED)
+# Separation (m) below which a contact counts as closed: blocks cut from one polygon
+# touch with gaps of round-off size, which must neither open a bond nor flag an opening.
+OPENING_TOLERANCE = 1e-12
+
+
+@njit(cache=True)
+def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
+            pos, vel, omega, inv_mass, table, dt, viscous, force_out):
+    """Coulomb slip law for every contact, in place.
+
+    Contact arrays as in state.Contacts (c rows); block arrays pos, vel: float64[n, 2],
+    omega, inv_mass: float64[n]; table: float64[k, 7] rows of materials.JOINT_COLUMNS;
+    dt: s; viscous: critical damping ratio of the contact dashpots (0 = none);
+    force_out: float64[c, 2] (N), total force on block a (springs + dashpots).
+
+        Fn = kn * L * (overlap + un0)              (compression positive)
+        Fn < -T L          -> opens: Fn = Fs = 0, bond lost
+        Fs += -ks * L * dus
+        |Fs| > c L + Fn tan(phi) -> slips: bond lost, Fs held at Fn tan(phi),
+                              un0 += |dus| tan(psi) while |us| < dilation limit
+
+    The normal force is the total of the current overlap rather than a sum of
+    increments, so a contact that opened and closes again carries force only once its
+    corner really overlaps, and edge contact lengths that change while sliding keep
+    stress = force / length.
+    """
+    for c in range(len(a)):
+        ia = a[c]
+        ib = b[c]
+        nx = normal[c, 0]
+        ny = normal[c, 1]
+        tx = -ny
+        ty = nx
+        rax = point[c, 0] - pos[ia, 0]
+        ray = point[c, 1] - pos[ia, 1]
+        rbx = point[c, 0] - pos[ib, 0]
+        rby = point[c, 1] - pos[ib, 1]
+        vx = (vel[ia, 0] - omega[ia] * ray) - (vel[ib, 0] - omega[ib] * rby)
+        vy = (vel[ia, 1] + omega[ia] * rax) - (vel[ib, 1] + omega[ib] * rbx)
+        vn = vx * nx + vy * ny
+        vs = vx * tx + vy * ty
+        dus = vs * dt
+        row = table[material[c]]
+        L = length[c]
+        kn = row[0] * L
+        ks = row[1] * L
+        was_open = (state[c] & _OPEN) != 0
+        st = state[c] & ~(_SLIP | _OPEN)
+        dilation = 0.0
+        bonded = (st & _BONDED) != 0
+        f_n = kn * (un0[c] - gap[c])
+        tension = row[4] * L if bonded else 0.0
+        if f_n < -tension and un0[c] - gap[c] < -OPENING_TOLERANCE:
+            if bonded:
+                st = (st & ~_BONDED) | _BROKEN
+            st |= _OPEN
+            if not was_open:
+                st |= _OPENED
+            f_n = 0.0
+            f_s = 0.0
+        else:
+            f_n = max(f_n, -tension)
+            f_s = fs[c] - ks * dus
+            limit = f_n * row[2] + (row[3] * L if bonded else 0.0)
+            if abs(f_s) > limit:
+                if bonded:
+                    st = (st & ~_BONDED) | _BROKEN
+                    limit = f_n * row[2]
+                limit = max(limit, 0.0)
+                f_s = limit if f_s > 0.0 else -limit
+                st |= _SLIP | _SLIPPED
+                if abs(us[c]) < row[6]:
+                    dilation = abs(dus) * row[5]
+                    un0[c] += dilation
+        us[c] += dus
+        fn[c] = f_n
+        fs[c] = f_s
+        state[c] = st
+        dn = 0.0
+        ds = 0.0
+        if viscous > 0.0 and not (st & _OPEN):
+            m_eff = 1.0 / (inv_mass[ia] + inv_mass[ib])
+            # the dashpot damps the spring's own deformation rate, not the dilation
+            dn = -2.0 * viscous * np.sqrt(m_eff * kn) * (vn - dilation / dt)
+            if not (st & _SLIP):  # a slipping joint dissipates by friction alone
+                ds = -2.0 * viscous * np.sqrt(m_eff * ks) * vs
+        force_out[c, 0] = (f_n + dn) * nx + (f_s + ds) * tx
+        force_out[c, 1] = (f_n + dn) * ny + (f_s + ds) * ty
+
+
+@njit(cache=True)
+def gather_forces(a, b, point, force_c, pos, force, moment, load):
+    """Sum contact forces into block forces and moments, in place.
+
+    a, b: int64[c]; point, force_c: float64[c, 2] (m, N) force on a;
+    pos, force: float64[n, 2]; moment, load: float64[n] (N m, N).  `load` sums the
+    magnitudes of the contact forces on a block, the scale of its applied force for
+    the unbalanced-force ratio.
+    """
+    force[:] = 0.0
+    moment[:] = 0.0
+    load[:] = 0.0
+    for c in range(len(a)):
+        ia = a[c]
+        ib = b[c]
+        fx = force_c[c, 0]
+        fy = force_c[c, 1]
+        force[ia, 0] += fx
+        force[ia, 1] += fy
+        force[ib, 0] -= fx
+        force[ib, 1] -= fy
+        moment[ia] += (point[c, 0] - pos[ia, 0]) * fy - (point[c, 1] - pos[ia, 1]) * fx
+        moment[ib] -= (point[c, 0] - pos[ib, 0]) * fy - (point[c, 1] - pos[ib, 1]) * fx
+        f = np.sqrt(fx * fx + fy * fy)
+        load[ia] += f
+        load[ib] += f

@@ -1,0 +1,98 @@
+"""Materials: the rock a block is made of and the joint law between blocks.
+
+Plain frozen dataclasses, validated when created so a bad value fails at the line that
+made it.  The solver turns them into rows of a NumPy table (`joint_table`) for the
+kernels.  Imports nothing of blockdem but its errors.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import MaterialError
+
+
+def _check(owner, name, value, low=None, high=None, low_open=True, high_open=True):
+    """Raise MaterialError naming `owner.name` unless low < value < high (or <=)."""
+    try:
+        ok = math.isfinite(float(value))
+    except (TypeError, ValueError):
+        ok = False
+    if ok and low is not None:
+        ok = value > low if low_open else value >= low
+    if ok and high is not None:
+        ok = value < high if high_open else value <= high
+    if not ok:
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        rng = f"{'(' if low_open else '['}{lo}, {hi}{')' if high_open else ']'}"
+        raise MaterialError(f"{owner}.{name} = {value!r} is outside the allowed range {rng}")
+
+
+@dataclass(frozen=True)
+class Rock:
+    """Intact rock of a block.
+
+    density : kg/m^3 (per metre of out-of-plane thickness, as in any 2-D code), > 0.
+    """
+
+    density: float = 2600.0
+
+    def __post_init__(self):
+        _check("Rock", "density", self.density, low=0.0)
+
+
+@dataclass(frozen=True)
+class Coulomb:
+    """Coulomb slip joint with cohesion, tension cut-off and dilation (UDEC's joint
+    area contact law, Itasca UDEC manual "Constitutive models for joints"; the linear
+    springs follow Cundall and Strack 1979).
+
+    kn, ks          : normal and shear stiffness per unit contact length (Pa/m), > 0.
+    friction        : friction angle phi (degrees), in [0, 90).
+    cohesion        : c (Pa), >= 0.  Shear limit is c*L + Fn*tan(phi).
+    tension         : T (Pa), >= 0.  Normal force may pull down to -T*L.
+    dilation        : dilation angle psi (degrees), in [0, 90): while slipping the joint
+                      opens by |dus|*tan(psi).
+    dilation_limit  : shear displacement (m) beyond which dilation stops; None = never.
+
+    Under tension the shear limit c*L + Fn*tan(phi) falls, and a joint whose limit turns
+    negative fails in shear: a bond meant to carry tension T needs c >= T tan(phi).
+    Cohesion and tension are lost for good when the contact slips or opens (residual
+    strength: c = T = 0, friction stays).
+    """
+
+    kn: float = 1e10
+    ks: float = 1e9
+    friction: float = 30.0
+    cohesion: float = 0.0
+    tension: float = 0.0
+    dilation: float = 0.0
+    dilation_limit: float | None = None
+
+    def __post_init__(self):
+        _check("Coulomb", "kn", self.kn, low=0.0)
+        _check("Coulomb", "ks", self.ks, low=0.0)
+        _check("Coulomb", "friction", self.friction, low=0.0, high=90.0, low_open=False)
+        _check("Coulomb", "cohesion", self.cohesion, low=0.0, low_open=False)
+        _check("Coulomb", "tension", self.tension, low=0.0, low_open=False)
+        _check("Coulomb", "dilation", self.dilation, low=0.0, high=90.0, low_open=False)
+        if self.dilation_limit is not None:
+            _check("Coulomb", "dilation_limit", self.dilation_limit, low=0.0, low_open=False)
+
+    def row(self):
+        """This law as one row of the kernels' joint table (see JOINT_COLUMNS)."""
+        limit = math.inf if self.dilation_limit is None else self.dilation_limit
+        return [self.kn, self.ks, math.tan(math.radians(self.friction)), self.cohesion,
+                self.tension, math.tan(math.radians(self.dilation)), limit]
+
+
+# Columns of the joint table: one row per joint material, read by laws.py.
+JOINT_COLUMNS = ("kn", "ks", "tan_friction", "cohesion", "tension", "tan_dilation",
+                 "dilation_limit")
+
+
+def joint_table(joints):
+    """float64[n_materials, 7] table of joint laws, columns as JOINT_COLUMNS."""
+    return np.array([j.row() for j in joints], dtype=np.float64).reshape(-1, len(JOINT_COLUMNS))

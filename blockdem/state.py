@@ -1,0 +1,221 @@
+"""Structure-of-arrays state of the assembly: blocks and contacts.
+
+Kernels read and write these arrays in place; Python keeps only cold data (shapely
+outlines, materials).  Block rows are the public block ids and are never reused: an
+excavated block keeps its row with the REMOVED flag, so an id never silently points
+at another block.
+
+Sign convention, used everywhere in blockdem:
+- a contact joins corner block `a` to block `b`; `normal` is a unit vector pointing
+  from b towards a (b's outward normal), `tangent` is normal turned +90 degrees;
+- gap > 0 means separated, overlap = -gap;
+- `fn` > 0 is compression; the force on a is fn*normal + fs*tangent, on b its opposite;
+- `us` is the shear displacement of a relative to b along the tangent.
+"""
+
+import enum
+
+import numpy as np
+
+
+class BlockFlag(enum.IntFlag):
+    FIXED = 1      # infinite mass: moves only with a prescribed velocity
+    DISC = 2       # a disc: one core point, rounding radius = disc radius
+    REMOVED = 4    # excavated: no contacts, not integrated, row kept for its id
+    FRESH = 8      # added since the last cycle: its first contacts take the joint's bond
+
+
+class ContactKind(enum.IntEnum):
+    CORNER_EDGE = 0    # corner of a against an edge of b
+    CORNER_CORNER = 1  # rounded corner of a against a rounded corner of b
+
+
+class ContactState(enum.IntFlag):
+    BONDED = 1     # cohesion and tension still intact
+    SLIP = 2       # at the shear limit this step
+    OPEN = 4       # carries no normal force (separated, or opened in tension)
+    BROKEN = 8     # had a bond that failed (by tension or by slip)
+    SLIPPED = 16   # has slipped at some time since the flag was cleared
+    OPENED = 32    # has opened at some time since the flag was cleared
+
+
+class Blocks:
+    """Block arrays, one row per block id (n rows), vertices in CSR form.
+
+    pos: float64[n, 2] (m) centroid      vel: float64[n, 2] (m/s)
+    angle: float64[n] (rad)              omega: float64[n] (rad/s)
+    force: float64[n, 2] (N)             moment: float64[n] (N m) summed contact loads
+    mass, inertia: float64[n] (kg, kg m^2) per metre of thickness
+    inv_mass, inv_inertia: float64[n], zero for fixed or removed blocks
+    radius: float64[n] (m) corner rounding (disc radius for discs)
+    flags: int64[n] BlockFlag bits      joint: int64[n] joint material of the block
+    pos0: float64[n, 2] (m) centroid when added, for displacements
+    area: float64[n] (m^2)              perimeter: float64[n] (m)
+    reach: float64[n] (m) farthest surface point from the centroid
+    bbox: float64[n, 4] (m) xmin, ymin, xmax, ymax
+    vert_start: int64[n + 1]            vertices of block i: vert_start[i]:vert_start[i+1]
+    vert_local, core_local: float64[m, 2] (m) polygon and rounded-core vertices about the
+        centroid at angle 0; vert_world, core_world the same placed in the world
+    corner_length: float64[m] (m) contact length a corner alone carries (no parallel edge)
+    convex: bool[m] which vertices are convex corners
+    """
+
+    ARRAYS2 = ("pos", "vel", "force", "pos0", "bbox")
+
+    def __init__(self):
+        self.n = 0
+        self.pos = np.zeros((0, 2))
+        self.vel = np.zeros((0, 2))
+        self.angle = np.zeros(0)
+        self.omega = np.zeros(0)
+        self.force = np.zeros((0, 2))
+        self.moment = np.zeros(0)
+        self.mass = np.zeros(0)
+        self.inertia = np.zeros(0)
+        self.inv_mass = np.zeros(0)
+        self.inv_inertia = np.zeros(0)
+        self.radius = np.zeros(0)
+        self.flags = np.zeros(0, dtype=np.int64)
+        self.joint = np.zeros(0, dtype=np.int64)
+        self.pos0 = np.zeros((0, 2))
+        self.area = np.zeros(0)
+        self.perimeter = np.zeros(0)
+        self.reach = np.zeros(0)
+        self.bbox = np.zeros((0, 4))
+        self.vert_start = np.zeros(1, dtype=np.int64)
+        self.vert_local = np.zeros((0, 2))
+        self.core_local = np.zeros((0, 2))
+        self.vert_world = np.zeros((0, 2))
+        self.core_world = np.zeros((0, 2))
+        self.corner_length = np.zeros(0)
+        self.convex = np.zeros(0, dtype=np.bool_)
+
+    PER_BLOCK = ("angle", "omega", "moment", "mass", "inertia", "inv_mass", "inv_inertia",
+                 "radius", "flags", "joint", "area", "perimeter", "reach")
+    PER_VERTEX = ("vert_local", "core_local", "vert_world", "core_world", "corner_length",
+                  "convex")
+
+    def append(self, rows):
+        """Append blocks given as a dict of per-block and per-vertex arrays."""
+        k = len(rows["mass"])
+        for name in self.ARRAYS2 + self.PER_BLOCK + self.PER_VERTEX:
+            old = getattr(self, name)
+            setattr(self, name, np.concatenate([old, np.asarray(rows[name], dtype=old.dtype)]))
+        counts = np.asarray(rows["vertex_count"], dtype=np.int64)
+        self.vert_start = np.concatenate([self.vert_start, self.vert_start[-1] + np.cumsum(counts)])
+        self.n += k
+        return np.arange(self.n - k, self.n)
+
+    def snapshot(self):
+        """Copies of every array, for rolling back to a good state."""
+        return {name: getattr(self, name).copy() for name in self.names()}
+
+    def restore(self, snap):
+        for name, value in snap.items():
+            setattr(self, name, value.copy())
+        self.n = len(self.mass)
+
+    def names(self):
+        return self.ARRAYS2 + self.PER_BLOCK + self.PER_VERTEX + ("vert_start",)
+
+
+class Contacts:
+    """Contact arrays, one row per live contact (n rows).
+
+    a, b: int64[n] block ids           corner: int64[n] vertex row of a's corner
+    feature: int64[n] vertex row of b's edge start (corner-edge) or corner (corner-corner)
+    kind: int64[n] ContactKind         material: int64[n] joint material row
+    normal, point: float64[n, 2]       unit normal (b -> a), contact point (m)
+    gap, length: float64[n] (m)        separation (negative = overlap), contact length
+    un0: float64[n] (m)                normal displacement added to the overlap: in situ
+                                       preload and dilation
+    us: float64[n] (m)                 accumulated shear displacement
+    fn, fs: float64[n] (N)             normal (compression +) and shear force
+    state: int64[n] ContactState bits
+    """
+
+    FIELDS2 = ("normal", "point")
+    FIELDS1 = ("a", "b", "corner", "feature", "kind", "material", "gap", "length", "un0",
+               "us", "fn", "fs", "state")
+    INTS = ("a", "b", "corner", "feature", "kind", "material", "state")
+
+    def __init__(self, n=0):
+        self.n = n
+        for name in self.FIELDS2:
+            setattr(self, name, np.zeros((n, 2)))
+        for name in self.FIELDS1:
+            setattr(self, name, np.zeros(n, dtype=np.int64 if name in self.INTS else np.float64))
+
+    def names(self):
+        return self.FIELDS2 + self.FIELDS1
+
+    def snapshot(self):
+        return {name: getattr(self, name).copy() for name in self.names()}
+
+    def restore(self, snap):
+        for name, value in snap.items():
+            setattr(self, name, value.copy())
+        self.n = len(self.a)
+
+    def select(self, mask):
+        """Keep the rows where mask is true (contacts of excavated blocks are dropped)."""
+        for name in self.names():
+            setattr(self, name, getattr(self, name)[mask])
+        self.n = len(self.a)
+
+
+def polygon_rows(polygons, density, rounding, joint, fixed):
+    """Rows for Blocks.append from validated CCW polygons (float64[k, 2] each).
+
+    density: kg/m^3; rounding: corner radius (m), or None for 2% of the block's
+    size (sqrt of its area); either is capped so every edge keeps a straight part.
+    """
+    from .geometry import convex_corners, mass_properties, max_rounding, rounded_core
+
+    rows = {name: [] for name in Blocks.ARRAYS2 + Blocks.PER_BLOCK + Blocks.PER_VERTEX}
+    rows["vertex_count"] = []
+    for v in polygons:
+        mass, centroid, inertia = mass_properties(v, density)
+        area = mass / density
+        r = 0.02 * np.sqrt(area) if rounding is None else rounding
+        r = min(r, max_rounding(v))
+        core = rounded_core(v, r)
+        edges = np.linalg.norm(np.roll(v, -1, axis=0) - v, axis=1)
+        local = v - centroid
+        _append_block(rows, centroid, mass, inertia, area, r, joint, fixed, DISC=False,
+                      local=local, core=core - centroid, convex=convex_corners(v),
+                      corner_length=0.1 * np.minimum(edges, np.roll(edges, 1)),
+                      perimeter=edges.sum(),
+                      reach=np.linalg.norm(local, axis=1).max())
+    return rows
+
+
+def disc_rows(centres, radii, density, joint, fixed):
+    """Rows for Blocks.append of discs: one core point, rounding = radius; contacts of a
+    disc carry its radius as contact length, so kn * r is the disc's spring (N/m)."""
+    rows = {name: [] for name in Blocks.ARRAYS2 + Blocks.PER_BLOCK + Blocks.PER_VERTEX}
+    rows["vertex_count"] = []
+    for c, r in zip(centres, radii):
+        mass = density * np.pi * r * r
+        zero = np.zeros((1, 2))
+        _append_block(rows, np.asarray(c, float), mass, 0.5 * mass * r * r, np.pi * r * r, r,
+                      joint, fixed, DISC=True, local=zero, core=zero, convex=[True],
+                      corner_length=[r], perimeter=2 * np.pi * r, reach=0.0)
+    return rows
+
+
+def _append_block(rows, centroid, mass, inertia, area, r, joint, fixed, DISC, local, core,
+                  convex, corner_length, perimeter, reach):
+    flags = BlockFlag.FRESH | (BlockFlag.DISC if DISC else 0) | (BlockFlag.FIXED if fixed else 0)
+    values = dict(pos=[centroid], vel=[[0.0, 0.0]], force=[[0.0, 0.0]], pos0=[centroid],
+                  bbox=[[0.0, 0.0, 0.0, 0.0]], angle=0.0, omega=0.0, moment=0.0, mass=mass,
+                  inertia=inertia, inv_mass=0.0 if fixed else 1.0 / mass,
+                  inv_inertia=0.0 if fixed else 1.0 / inertia, radius=r, flags=int(flags),
+                  joint=joint, area=area, perimeter=perimeter, reach=reach + r)
+    for name, value in values.items():
+        rows[name].extend(value) if isinstance(value, list) else rows[name].append(value)
+    for name, value in dict(vert_local=local, core_local=core, vert_world=local + centroid,
+                            core_world=np.asarray(core) + centroid, convex=convex,
+                            corner_length=corner_length).items():
+        rows[name].extend(list(np.asarray(value)))
+    rows["vertex_count"].append(len(local))

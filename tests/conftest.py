@@ -1,0 +1,41 @@
+"""Shared set-ups for the tests: small assemblies built in a few lines."""
+
+import math
+
+import numpy as np
+import pytest
+
+import blockdem as bd
+
+
+def tilted_gravity(theta_deg, g=9.81):
+    """Gravity of magnitude g tilted by theta: a horizontal base becomes an incline."""
+    t = math.radians(theta_deg)
+    return (g * math.sin(t), -g * math.cos(t))
+
+
+def block_on_base(joint, gravity=(0.0, -9.81), width=1.0, height=1.0, base_length=40.0,
+                  rock=None):
+    """A free width x height block resting on a long fixed base whose top is y = 0."""
+    model = bd.Model(gravity=gravity, joint=joint)
+    base = model.add_block([(-2.0, -1.0), (base_length, -1.0), (base_length, 0.0), (-2.0, 0.0)],
+                           rock=rock, fixed=True)
+    block = model.add_block([(0.0, 0.0), (width, 0.0), (width, height), (0.0, height)], rock=rock)
+    return model, base, block
+
+
+def settle(model, ratio=1e-6):
+    """Bring a block to rest on its base under the normal part of gravity alone, so a
+    test starts from the static state its closed form assumes (no bounce)."""
+    g = model.gravity.copy()
+    model.gravity = np.array([0.0, g[1]])
+    result = model.solve(ratio=ratio)
+    assert result.converged, result
+    model.gravity = g
+    model.time = 0.0
+    return model.displacement.copy()
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)
