@@ -28,18 +28,17 @@ def as_polygon(vertices, name="polygon"):
         v = v[:-1]  # a closed ring repeats its first vertex
     v = _drop_degenerate(v)
     if len(v) < 3:
-        raise GeometryError(f"{name}: needs at least 3 distinct, non-collinear vertices")
-    area = signed_area(v)
-    scale = np.ptp(v, axis=0).max()
-    if abs(area) <= 1e-12 * scale * scale:
-        raise GeometryError(f"{name}: zero area")
-    if area < 0:
-        v = v[::-1].copy()
+        raise GeometryError(f"{name}: zero area (needs at least 3 distinct, non-collinear "
+                            f"vertices)")
     crossing = _first_self_intersection(v)
     if crossing is not None:
         i, j = crossing
         raise GeometryError(f"{name}: self-intersecting, edge {i} crosses edge {j}")
-    return v
+    area = signed_area(v)
+    scale = np.ptp(v, axis=0).max()
+    if abs(area) <= 1e-12 * scale * scale:
+        raise GeometryError(f"{name}: zero area")
+    return v[::-1].copy() if area < 0 else v
 
 
 def _drop_degenerate(v):

@@ -1,0 +1,125 @@
+"""Contact detection: broad phase against brute force, narrow-phase geometry against
+hand-computed gaps, normals and shared lengths, and persistence of shear history."""
+
+import math
+
+import numpy as np
+import pytest
+
+import blockdem as bd
+from blockdem.contact.broad import broad_phase
+from blockdem.state import BlockFlag, ContactKind
+
+
+def test_broad_phase_matches_all_pairs(rng):
+    n = 400
+    lo = rng.uniform(0, 50, size=(n, 2))
+    size = rng.uniform(0.2, 3.0, size=(n, 2))
+    size[:3] *= 15.0                             # a few huge blocks, as boundary walls are
+    bbox = np.hstack([lo, lo + size])
+    flags = np.zeros(n, dtype=np.int64)
+    flags[5:20] = int(BlockFlag.FIXED)
+    flags[20:25] = int(BlockFlag.REMOVED)
+    found = {tuple(p) for p in broad_phase(bbox, flags)}
+    brute = set()
+    for i in range(n):
+        for j in range(i + 1, n):
+            if (flags[i] | flags[j]) & int(BlockFlag.REMOVED):
+                continue
+            if flags[i] & flags[j] & int(BlockFlag.FIXED):
+                continue
+            if (bbox[i, 0] <= bbox[j, 2] and bbox[j, 0] <= bbox[i, 2]
+                    and bbox[i, 1] <= bbox[j, 3] and bbox[j, 1] <= bbox[i, 3]):
+                brute.add((i, j))
+    assert found == brute
+    assert len(found) == len(broad_phase(bbox, flags))     # each pair once
+
+
+def _two_blocks(lower, upper, rounding=0.01):
+    model = bd.Model(gravity=(0.0, 0.0), rounding=rounding)
+    a = model.add_block(lower)
+    b = model.add_block(upper)
+    model.cycle(1)
+    return model, a, b
+
+
+def test_staggered_edges_share_length_half_each():
+    """Lower brick x in [0.5, 1.5], upper x in [0, 1]: shared 0.5 m, two contacts of 0.25 m."""
+    model, _, _ = _two_blocks([(0.5, -1), (1.5, -1), (1.5, 0), (0.5, 0)],
+                              [(0, 0), (1, 0), (1, 1), (0, 1)])
+    c = model.contacts
+    touching = c.gap < 1e-9
+    assert touching.sum() == 2
+    assert np.allclose(c.length[touching], 0.25, rtol=1e-9)
+    assert np.all(c.kind[touching] == ContactKind.CORNER_EDGE)
+    assert np.allclose(np.abs(c.normal[touching, 1]), 1.0)
+    assert np.allclose(sorted(c.point[touching, 0]), [0.5, 1.0], atol=0.011)
+
+
+def test_flush_aligned_blocks_are_one_contact_per_end():
+    """Equal squares stacked exactly: two contacts (not four), each half the 1 m edge."""
+    model, _, _ = _two_blocks([(0, -1), (1, -1), (1, 0), (0, 0)],
+                              [(0, 0), (1, 0), (1, 1), (0, 1)])
+    c = model.contacts
+    touching = c.gap < 1e-9
+    assert touching.sum() == 2
+    assert c.length[touching].sum() == pytest.approx(1.0, rel=1e-9)
+
+
+@pytest.mark.parametrize("shift", [0.3, 1.0 - 1e-6, 1.0, 1.0 + 1e-6, 1.005])
+def test_corner_gap_is_continuous_over_a_corner(shift):
+    """A unit square whose lower-left corner moves along the top of another and over its
+    top-right corner: the gap of the touching corner follows the rounded geometry."""
+    r = 0.02
+    lower = [(0, -1), (1, -1), (1, 0), (0, 0)]
+    lift = 1e-4
+    upper = np.array([(0, 0), (1, 0), (1, 1), (0, 1)], dtype=float) + (shift, lift)
+    model, _, top = _two_blocks(lower, upper, rounding=r)
+    c = model.contacts
+    k = np.argmin(c.gap)
+    towards_a = 1.0 if c.a[k] == top else -1.0      # the normal points from b to a
+    # core corners: upper's lower-left at (shift + r, lift + r), lower's top-right (1 - r, -r)
+    dx = max(shift + r - (1 - r), 0.0)
+    expected = math.hypot(dx, lift + 2 * r) - 2 * r
+    assert c.gap[k] == pytest.approx(expected, rel=1e-6, abs=1e-12)
+    if dx > 0:
+        expected_normal = np.array([dx, lift + 2 * r]) / math.hypot(dx, lift + 2 * r)
+        assert np.allclose(towards_a * c.normal[k], expected_normal, rtol=1e-6)
+
+
+def test_disc_on_block_and_disc_on_disc():
+    model = bd.Model(gravity=(0.0, 0.0))
+    model.add_block([(-2, -1), (2, -1), (2, 0), (-2, 0)])
+    d1 = model.add_disc((0.0, 0.5 + 2e-5), 0.5)
+    d2 = model.add_disc((1.0 + 1e-5, 0.5 + 2e-5), 0.5)
+    model.cycle(1)
+    c = model.contacts
+    base = (c.a == d1) & (c.b == 0) | (c.a == 0) & (c.b == d1)
+    pair = ((c.a == d1) & (c.b == d2)) | ((c.a == d2) & (c.b == d1))
+    assert base.sum() == 1 and pair.sum() == 1
+    assert c.gap[base][0] == pytest.approx(2e-5, abs=1e-12)
+    assert c.gap[pair][0] == pytest.approx(1e-5, abs=1e-12)
+    assert c.length[base][0] == pytest.approx(0.5)
+
+
+def test_shear_history_survives_corner_edge_to_corner_corner():
+    """A block slides off the end of a fixed brick.  Its trailing corner goes from the
+    brick's top edge over the brick's rounded corner (corner-edge to corner-corner), and
+    the brick's corner comes onto the block's underside: each contact keeps one row
+    whose shear displacement grows without a reset while its kind changes."""
+    model = bd.Model(gravity=(8.0, -9.81), joint=bd.Coulomb(friction=10.0))
+    model.add_block([(0, -1), (4, -1), (4, 0), (0, 0)], fixed=True)
+    block = model.add_block([(2.5, 0), (3.5, 0), (3.5, 1), (2.5, 1)])
+    history = {}
+    while model.displacement[block, 1] > -0.5:
+        model.cycle(2)
+        c = model._contacts
+        for k in range(c.n):
+            history.setdefault((c.a[k], c.b[k], c.corner[k]), []).append((c.kind[k], abs(c.us[k])))
+    changed = 0
+    for key, rows in history.items():
+        kinds, us = np.array(rows).T
+        assert np.all(np.diff(us) >= 0), key
+        changed += len(set(kinds)) > 1
+    print(f"{len(history)} contacts tracked, {changed} changed kind with history kept")
+    assert changed >= 1

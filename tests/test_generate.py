@@ -1,0 +1,319 @@
+"""Block generation: shapes, joint sets (UDEC's conventions) and cutting a region."""
+
+import time
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import Polygon
+
+from blockdem.errors import GeometryError, MaterialError
+from blockdem.generate import JointSet, box, circle, cut, horseshoe, inside
+from blockdem.geometry import signed_area
+
+
+def areas(blocks):
+    return np.array([signed_area(v) for v in blocks])
+
+
+def check_partition(blocks, region):
+    """Blocks are CCW, sum to the region's area and do not overlap; returns the error."""
+    region = region if isinstance(region, Polygon) else Polygon(region)
+    a = areas(blocks)
+    assert (a > 0).all()
+    err = abs(a.sum() - region.area) / region.area
+    print(f"area error {err:.2e} over {len(blocks)} blocks (bound 1e-9)")
+    assert err < 1e-9
+    polys = np.array([Polygon(v) for v in blocks])
+    i, j = shapely.STRtree(polys).query(polys, predicate="intersects")
+    keep = i < j
+    overlap = shapely.area(shapely.intersection(polys[i[keep]], polys[j[keep]])).sum()
+    assert overlap < 1e-9 * region.area
+    return err
+
+
+def sizes(blocks):
+    """(width, height) of each block's bounding box."""
+    return np.array([np.ptp(v, axis=0) for v in blocks])
+
+
+# ----------------------------------------------------------------------------- shapes
+
+def test_box_and_bad_box():
+    b = box(-1, -2, 3, 4)
+    assert b.area == 24.0 and b.exterior.is_ccw
+    with pytest.raises(GeometryError, match="x1"):
+        box(1, 0, 1, 2)
+    with pytest.raises(GeometryError, match="y1"):
+        box(0, 3, 1, 2)
+    with pytest.raises(GeometryError, match="x0"):
+        box(np.nan, 0, 1, 1)
+
+
+def test_circle_is_inscribed_polygon():
+    c = circle((1, 2), 3.0, segments=16)
+    assert len(c.exterior.coords) == 17
+    assert c.area == pytest.approx(8 * 9 * np.sin(2 * np.pi / 16), rel=1e-12)
+    assert np.allclose(np.hypot(*(np.array(c.exterior.coords) - (1, 2)).T), 3.0)
+    with pytest.raises(GeometryError, match="radius"):
+        circle((0, 0), 0.0)
+
+
+def test_horseshoe():
+    w, h, n = 4.0, 5.0, 32
+    t = horseshoe((1, 0), w, h, segments=n)
+    assert t.is_valid and t.exterior.is_ccw
+    assert t.bounds == pytest.approx((-1, 0, 3, 5))  # floor midpoint at center, crown at h
+    roof = n * (w / 2) ** 2 / 2 * np.sin(np.pi / n)
+    assert t.area == pytest.approx(w * (h - w / 2) + roof, rel=1e-12)
+    assert horseshoe((0, 0), 4.0, 2.0).area == pytest.approx(roof, rel=1e-12)  # half disc
+    with pytest.raises(GeometryError, match="height"):
+        horseshoe((0, 0), 4.0, 1.9)
+
+
+# ------------------------------------------------------------------------- joint sets
+
+@pytest.mark.parametrize("kwargs, culprit", [
+    (dict(dip=0, spacing=0.0), "spacing"),
+    (dict(dip=0, spacing=-1.0), "spacing"),
+    (dict(dip=np.inf, spacing=1.0), "dip"),
+    (dict(dip=0, spacing=1.0, trace=2.0, gap=-0.5), "gap"),
+    (dict(dip=0, spacing=1.0, trace=0.0), "trace"),
+    (dict(dip=0, spacing=1.0, gap=1.0), "gap"),  # gap without a trace
+    (dict(dip=0, spacing=1.0, jitter={"azimuth": 1.0}), "azimuth"),
+    (dict(dip=0, spacing=1.0, jitter={"dip": -1.0}), "dip"),
+    (dict(dip=0, spacing=1.0, jitter={"spacing": 1.0}), "spacing"),
+    (dict(dip=0, spacing=1.0, jitter=(1.0, 0.1)), "4-tuple"),
+    (dict(dip=0, spacing=1.0, trace=2.0, gap=1.0, jitter={"trace": 2.0}), "trace"),
+    (dict(dip=0, spacing=1.0, jitter={"dip": 1.0}, seed=-3), "seed"),
+])
+def test_bad_joint_set_names_parameter(kwargs, culprit):
+    with pytest.raises(MaterialError, match=culprit) as e:
+        JointSet(**kwargs)
+    print(e.value)
+
+
+def test_jitter_forms_are_equivalent_and_hashable():
+    a = JointSet(30, 1.0, trace=2.0, gap=1.0, jitter={"dip": 2.0, "gap": 0.5}, seed=7)
+    b = JointSet(30, 1.0, trace=2.0, gap=1.0, jitter=(2.0, 0.0, 0.0, 0.5), seed=7)
+    assert a == b and hash(a) == hash(b) and a.jitter == (2.0, 0.0, 0.0, 0.5)
+    # no seed: one is drawn on creation and kept, so the set is reproducible
+    c = JointSet(30, 1.0, jitter={"dip": 2.0})
+    assert isinstance(c.seed, int)
+    region = box(0, 0, 10, 10)
+    assert _coords(c.lines(region)) == _coords(c.lines(region))
+
+
+def _coords(lines):
+    return [np.round(shapely.get_coordinates(line), 12).tolist() for line in lines]
+
+
+def test_lines_are_clipped_to_region():
+    lines = JointSet(0, 1.0).lines(box(0, 0, 4, 4))
+    ys = sorted(shapely.get_coordinates(line)[0, 1] for line in lines)
+    assert ys == [0.0, 1.0, 2.0, 3.0, 4.0]
+    assert all(line.length == pytest.approx(4.0) for line in lines)
+
+
+def test_jitter_deterministic_and_seed_dependent():
+    region = box(0, 0, 10, 10)
+    kw = dict(dip=30, spacing=1.0, trace=2.0, gap=1.0,
+              jitter={"dip": 5.0, "spacing": 0.3, "trace": 0.5, "gap": 0.5})
+    same = [JointSet(**kw, seed=1).lines(region) for _ in range(2)]
+    other = JointSet(**kw, seed=2).lines(region)
+    assert _coords(same[0]) == _coords(same[1])
+    assert _coords(same[0]) != _coords(other)
+    b1 = cut(region, [JointSet(**kw, seed=1), JointSet(120, 1.0)])
+    b2 = cut(region, [JointSet(**kw, seed=1), JointSet(120, 1.0)])
+    assert len(b1) == len(b2) and all(np.array_equal(u, v) for u, v in zip(b1, b2))
+    check_partition(b1, region)
+
+
+def test_jitter_same_joints_in_any_region():
+    """Each joint line draws from its own stream, so a sub-region sees the same joints."""
+    js = JointSet(10, 0.7, trace=1.5, gap=0.5, seed=5,
+                  jitter={"dip": 3.0, "spacing": 0.2, "trace": 0.3, "gap": 0.2})
+    small, large = box(2, 2, 4, 4), box(-10, -10, 10, 10)
+    a = shapely.union_all(js.lines(small))
+    b = shapely.union_all(shapely.intersection(js.lines(large), small))
+    assert a.symmetric_difference(b).length < 1e-9
+
+
+def test_jitter_stays_within_bounds():
+    js = JointSet(0, 1.0, trace=2.0, gap=1.0, jitter={"dip": 4.0, "trace": 0.5, "gap": 0.25},
+                  seed=11)
+    lines = js.lines(box(-50, -50, 50, 50))
+    xy = np.array([shapely.get_coordinates(line)[[0, -1]] for line in lines])
+    d = xy[:, 1] - xy[:, 0]
+    dip = np.degrees(np.arctan2(d[:, 1], d[:, 0]))
+    assert np.abs(dip).max() <= 4.0 + 1e-9 and np.abs(dip).max() > 3.0
+    inner = np.all(np.abs(xy) < 49, axis=(1, 2))  # segments not clipped by the region
+    length = np.hypot(*d[inner].T)
+    assert length.min() >= 1.5 - 1e-9 and length.max() <= 2.5 + 1e-9
+
+
+def test_jitter_gaps_stay_within_bounds():
+    js = JointSet(0, 1.0, trace=2.0, gap=1.0, jitter={"trace": 0.5, "gap": 0.25}, seed=3)
+    lines = js.lines(box(-50, -50, 50, 50))
+    xy = np.array([shapely.get_coordinates(line)[[0, -1]] for line in lines])
+    gaps = []
+    for y in np.unique(xy[:, 0, 1]):
+        x = np.sort(xy[xy[:, 0, 1] == y][:, :, 0], axis=1)
+        x = x[np.argsort(x[:, 0])]
+        gaps.append(x[1:, 0] - x[:-1, 1])
+    gaps = np.concatenate(gaps)
+    assert gaps.min() >= 0.75 - 1e-9 and gaps.max() <= 1.25 + 1e-9 and gaps.std() > 0.1
+
+
+# ---------------------------------------------------------------------------- cutting
+
+def test_horizontal_set_gives_four_slabs():
+    region = box(0, 0, 4, 4)
+    blocks = cut(region, [JointSet(dip=0, spacing=1.0)])
+    assert len(blocks) == 4
+    assert np.allclose(areas(blocks), 4.0, rtol=1e-12)
+    assert np.allclose(sizes(blocks), [4.0, 1.0])
+    assert [len(v) for v in blocks] == [4, 4, 4, 4]
+    check_partition(blocks, region)
+
+
+def test_two_orthogonal_sets_give_unit_squares():
+    region = box(0, 0, 4, 4)
+    blocks = cut(region, [JointSet(0, 1.0), JointSet(90, 1.0)])
+    assert len(blocks) == 16
+    assert np.allclose(areas(blocks), 1.0, rtol=1e-12)
+    assert all(len(v) == 4 for v in blocks)
+    # sorted by centroid y, then x; each block starts at its lower-left corner
+    assert np.allclose([v[0] for v in blocks], [(x, y) for y in range(4) for x in range(4)])
+    check_partition(blocks, region)
+
+
+def test_dip_convention_vertical():
+    blocks = cut(box(0, 0, 4, 4), [JointSet(dip=90, spacing=1.0)])
+    w, h = sizes(blocks).T
+    assert len(blocks) == 4 and (h > w).all()
+    assert np.allclose(w, 1.0) and np.allclose(h, 4.0)
+
+
+def test_dip_30_traces_run_at_30_degrees():
+    blocks = cut(box(0, 0, 10, 10), [JointSet(dip=30, spacing=2.0)])
+    edges = np.concatenate([np.roll(v, -1, axis=0) - v for v in blocks])
+    angle = np.degrees(np.arctan2(edges[:, 1], edges[:, 0])) % 180
+    interior = ~np.isclose(angle, 0) & ~np.isclose(angle, 90)
+    assert np.allclose(angle[interior], 30.0)
+
+
+def test_origin_offset_shifts_the_joints():
+    blocks = cut(box(0, 0, 4, 4), [JointSet(0, 1.0, origin=(7.0, 0.5))])
+    assert np.allclose(sorted(areas(blocks)), [2, 2, 4, 4, 4])
+    ys = sorted({round(y, 12) for v in blocks for y in v[:, 1]})
+    assert ys == [0.0, 0.5, 1.5, 2.5, 3.5, 4.0]
+
+
+def test_joint_on_region_boundary_adds_nothing():
+    assert len(cut(box(0, 0, 4, 4), [JointSet(0, 4.0)])) == 1  # joints at y = 0 and y = 4
+    assert len(cut(box(0, 0, 4, 4), [JointSet(90, 4.0)])) == 1
+    triangle = [(0, 0), (4, 0), (4, 4)]
+    blocks = cut(triangle, [JointSet(45, 100.0)])  # the one joint is the hypotenuse
+    assert len(blocks) == 1 and len(blocks[0]) == 3
+    check_partition(blocks, triangle)
+
+
+def test_near_coincident_joint_sliver_is_merged():
+    """A joint 1e-10 m inside the boundary would make a sliver; it is merged, not lost."""
+    region = box(0, 0, 4, 4)
+    blocks = cut(region, [JointSet(0, 1.0, origin=(0.0, 1e-10))])
+    assert len(blocks) == 4
+    check_partition(blocks, region)
+
+
+def test_segments_outside_region_leave_one_block():
+    js = JointSet(0, 100.0, origin=(-5.0, 2.0), trace=1.0, gap=10.0)  # x in [-5,-4], [6,7]
+    assert len(js.lines(box(0, 0, 4, 4))) == 0
+    assert len(cut(box(0, 0, 4, 4), [js])) == 1
+
+
+def test_partial_segment_leaves_block_whole():
+    js = JointSet(0, 100.0, origin=(-1.0, 2.0), trace=3.0, gap=100.0)  # ends at x = 2
+    assert len(js.lines(box(0, 0, 4, 4))) == 1
+    blocks = cut(box(0, 0, 4, 4), [js])
+    assert len(blocks) == 1 and len(blocks[0]) == 4  # the dangling crack's node is dropped
+
+
+def test_connecting_segments_split():
+    crossing = JointSet(0, 100.0, origin=(-1.0, 2.0), trace=6.0, gap=100.0)
+    assert len(cut(box(0, 0, 4, 4), [crossing])) == 2
+    # vertical segments y in [0, 2] connect floor to the horizontal joint: the lower half
+    # splits; the upper half has segments y in [4, 6] only, outside, so it stays whole
+    blocks = cut(box(0, 0, 4, 4), [JointSet(0, 2.0), JointSet(90, 2.0, trace=2.0, gap=2.0)])
+    assert np.allclose(sorted(areas(blocks)), [4, 4, 8])
+    # a segment that connects at one end only is ignored
+    blocks = cut(box(0, 0, 4, 4), [JointSet(0, 2.0), JointSet(90, 2.0, trace=1.0, gap=3.0)])
+    assert np.allclose(sorted(areas(blocks)), [8, 8])
+
+
+def test_outline_is_cut_and_selected():
+    region = box(-5, -5, 5, 5)
+    hole = circle((0.3, 0.2), 2.0, segments=48)
+    blocks = cut(region, [JointSet(20, 0.9), JointSet(110, 1.3, trace=3.0, gap=1.0)],
+                 outlines=[hole])
+    check_partition(blocks, region)
+    mask = inside(blocks, hole)
+    a = areas(blocks)
+    err = abs(a[mask].sum() - hole.area) / hole.area
+    print(f"inside-outline area error {err:.2e} (bound 1e-9)")
+    assert err < 1e-9
+    assert 10 < mask.sum() < len(blocks)
+    assert shapely.union_all([Polygon(v) for v in np.array(blocks, dtype=object)[mask]]
+                             ).symmetric_difference(hole).area < 1e-9
+
+
+def test_outline_inside_one_block_and_region_with_hole():
+    """A block is one simple polygon: a ring around a hole is split in two."""
+    region = box(0, 0, 10, 10)
+    blocks = cut(region, [], outlines=[horseshoe((5, 4), 2.0, 2.5)])
+    assert len(blocks) == 3
+    check_partition(blocks, region)
+    holed = region.difference(circle((5, 5), 2.0))
+    blocks = cut(holed, [])
+    assert len(blocks) == 2
+    check_partition(blocks, holed)
+
+
+def test_region_as_vertex_list_clockwise_and_bad_region():
+    blocks = cut([(0, 0), (0, 2), (2, 2), (2, 0)], [JointSet(0, 1.0)])  # clockwise
+    assert len(blocks) == 2
+    with pytest.raises(GeometryError, match="region"):
+        cut([(0, 0), (2, 2), (2, 0), (0, 2)], [])  # bow tie
+    with pytest.raises(MaterialError, match="joint_sets"):
+        cut(box(0, 0, 1, 1), [0.5])
+
+
+def test_cut_is_fast_and_sound_on_a_jointed_mass():
+    region = box(0, 0, 40, 40)
+    t = time.perf_counter()
+    blocks = cut(region, [JointSet(30, 0.8), JointSet(120, 0.8)])
+    seconds = time.perf_counter() - t
+    print(f"{len(blocks)} blocks in {seconds:.2f} s")
+    assert len(blocks) > 2000 and seconds < 10
+    check_partition(blocks, region)
+    assert all(3 <= len(v) <= 6 for v in blocks)
+
+
+def test_small_corner_block_far_from_origin_keeps_its_corners():
+    """A 5e-4 m corner triangle at x = 100 m: its first and last vertices are closer than
+    numpy's allclose tolerance there, and must not be taken for a closing repeat."""
+    region = box(90, 90, 100, 100)
+    blocks = cut(region, [JointSet(45, 100.0, origin=(100 - 5e-4, 90))])
+    assert sorted(len(v) for v in blocks) == [3, 5]
+    assert min(areas(blocks)) == pytest.approx(1.25e-7, rel=1e-6)
+    check_partition(blocks, region)
+
+
+def test_lines_in_concave_region_are_linestrings():
+    region = Polygon([(0, 0), (4, 0), (4, 4), (3, 4), (3, 1), (1, 1), (1, 4), (0, 4)])  # a U
+    lines = JointSet(0, 1.0, origin=(0, 0.5)).lines(region)
+    assert set(shapely.get_type_id(lines)) == {shapely.GeometryType.LINESTRING}
+    assert len(lines) == 1 + 2 * 3  # y = 0.5 spans the U; y = 1.5, 2.5, 3.5 cross both arms
+    blocks = cut(region, [JointSet(0, 1.0, origin=(0, 0.5))])
+    check_partition(blocks, region)
