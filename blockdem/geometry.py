@@ -6,6 +6,7 @@ never inside a time step.  Imports nothing of blockdem but its errors.
 """
 
 import numpy as np
+import shapely
 
 from .errors import GeometryError
 
@@ -24,20 +25,26 @@ def as_polygon(vertices, name="polygon"):
     bad = np.flatnonzero(~np.isfinite(v).all(axis=1))
     if bad.size:
         raise GeometryError(f"{name}: vertex {bad[0]} is not finite: {v[bad[0]].tolist()}")
-    if len(v) > 1 and np.allclose(v[0], v[-1]):
+    if len(v) > 1 and np.array_equal(v[0], v[-1]):
         v = v[:-1]  # a closed ring repeats its first vertex
-    v = _drop_degenerate(v)
+    # tolerances below are relative to the polygon's own size, so work about its corner:
+    # mine coordinates (x ~ 5e5 m) must not make a 1 m block look degenerate
+    origin = v.min(axis=0) if len(v) else np.zeros(2)
+    v = _drop_degenerate(v - origin)
     if len(v) < 3:
         raise GeometryError(f"{name}: zero area (needs at least 3 distinct, non-collinear "
                             f"vertices)")
-    crossing = _first_self_intersection(v)
-    if crossing is not None:
-        i, j = crossing
-        raise GeometryError(f"{name}: self-intersecting, edge {i} crosses edge {j}")
+    # GEOS validity is the fast test; the pairwise scan only runs to name the edges
+    if not shapely.is_valid(shapely.Polygon(v)):
+        crossing = _first_self_intersection(v)
+        if crossing is not None:
+            i, j = crossing
+            raise GeometryError(f"{name}: self-intersecting, edge {i} crosses edge {j}")
     area = signed_area(v)
     scale = np.ptp(v, axis=0).max()
     if abs(area) <= 1e-12 * scale * scale:
         raise GeometryError(f"{name}: zero area")
+    v = v + origin
     return v[::-1].copy() if area < 0 else v
 
 
@@ -105,7 +112,14 @@ def signed_area(v):
 def mass_properties(v, density):
     """Mass (kg), centroid (m) and polar moment of inertia about the centroid (kg m^2)
     of a uniform polygon of `density` (kg/m^2 per metre of thickness), exact for any simple
-    polygon, convex or not (sum over the triangles fanned from the origin)."""
+    polygon, convex or not (sum over the triangles fanned from its first vertex, so that
+    far-from-origin coordinates keep their digits)."""
+    shift = v[0]
+    m, c, i = _mass_properties(v - shift, density)
+    return m, c + shift, i
+
+
+def _mass_properties(v, density):
     x0, y0 = v[:, 0], v[:, 1]
     x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
     cross = x0 * y1 - x1 * y0

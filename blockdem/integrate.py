@@ -18,20 +18,25 @@ from .state import BlockFlag
 
 _FIXED = int(BlockFlag.FIXED)
 _REMOVED = int(BlockFlag.REMOVED)
+_HOLD_X = int(BlockFlag.HOLD_X)
+_HOLD_Y = int(BlockFlag.HOLD_Y)
+_DETACHED = int(BlockFlag.DETACHED)
 
 # Default time step as a fraction of the stable limit `stable_dt`.
 SAFETY_FACTOR = 0.5
 
 
 @njit(cache=True)
-def integrate(pos, vel, angle, omega, force, moment, mass, inv_mass, inv_inertia, flags,
-              load, gravity, dt, alpha):
+def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass, inv_mass,
+              inv_inertia, flags, load, gravity, dt, alpha):
     """Advance every block one step in place; returns (max unbalanced force (N), mean
-    applied force (N)) over free blocks, the two halves of the static ratio.
+    applied force (N)) over free blocks not falling (DETACHED), the two halves of the
+    static ratio.
 
-    pos, vel, force: float64[n, 2]; angle, omega, moment, mass, inv_mass, inv_inertia,
-    load: float64[n]; flags: int64[n]; gravity: float64[2] (m/s^2); dt: s; alpha: local
-    damping fraction in [0, 1).  Fixed blocks keep their (prescribed) velocity.
+    pos, vel, force, ext_force: float64[n, 2]; angle, omega, moment, ext_moment, mass,
+    inv_mass, inv_inertia, load: float64[n]; flags: int64[n]; gravity: float64[2]
+    (m/s^2); dt: s; alpha: local damping fraction in [0, 1).  Fixed blocks keep their
+    prescribed velocity; HOLD_X / HOLD_Y blocks (rollers) keep that velocity component.
     """
     worst = 0.0
     applied = 0.0
@@ -45,12 +50,18 @@ def integrate(pos, vel, angle, omega, force, moment, mass, inv_mass, inv_inertia
             pos[i, 1] += vel[i, 1] * dt
             angle[i] += omega[i] * dt
             continue
-        fx = force[i, 0] + mass[i] * gravity[0]
-        fy = force[i, 1] + mass[i] * gravity[1]
-        m = moment[i]
-        worst = max(worst, np.sqrt(fx * fx + fy * fy))
-        applied += load[i] + mass[i] * np.sqrt(gravity[0] ** 2 + gravity[1] ** 2)
-        n_free += 1
+        fx = force[i, 0] + ext_force[i, 0] + mass[i] * gravity[0]
+        fy = force[i, 1] + ext_force[i, 1] + mass[i] * gravity[1]
+        m = moment[i] + ext_moment[i]
+        if f & _HOLD_X:
+            fx = 0.0
+        if f & _HOLD_Y:
+            fy = 0.0
+        if not (f & _DETACHED):
+            worst = max(worst, np.sqrt(fx * fx + fy * fy))
+            applied += load[i] + mass[i] * np.sqrt(gravity[0] ** 2 + gravity[1] ** 2) + np.sqrt(
+                ext_force[i, 0] ** 2 + ext_force[i, 1] ** 2)
+            n_free += 1
         if alpha > 0.0:
             fx -= alpha * abs(fx) * np.sign(vel[i, 0])
             fy -= alpha * abs(fy) * np.sign(vel[i, 1])

@@ -8,11 +8,12 @@ fixing them, choosing the time step, and the three ways to advance (cycle, run, 
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
 
+from .boundary import contact_forces, side_edges, stress_at, traction_loads
 from .contact.broad import broad_phase, max_travel, update_bbox
 from .contact.narrow import narrow_phase, place_vertices
 from .contact.persist import contact_keys, key_width, match_contacts
@@ -21,28 +22,84 @@ from .geometry import as_polygon
 from .integrate import SAFETY_FACTOR, integrate, stable_dt
 from .laws import OPENING_TOLERANCE, coulomb, gather_forces
 from .materials import Coulomb, Rock, joint_table
+from .stress import block_stress
 from .state import BlockFlag, Blocks, Contacts, ContactState, disc_rows, polygon_rows
 
 # Overlap below this fraction of the smaller block's area is a shared edge, not overlap.
 OVERLAP_AREA_FRACTION = 1e-9
 # Verlet skin of the broad phase, as a fraction of the median block size.
 SKIN_FRACTION = 0.1
+# Gap (fraction of the median block size) below which blocks count as touching.
+TOUCH_FRACTION = 1e-10
 # A good state is kept every this many steps, to roll back to if a run goes unstable.
 CHECKPOINT_EVERY = 1000
+# Steps between checks for blocks that lost all contact and fall.
+DETACH_CHECK_EVERY = 100
 
 
 @dataclass(frozen=True)
 class SolveResult:
-    """What `Model.solve` reached: converged or stopped at the step cap."""
+    """What one `Model.solve` (one stage) did.
+
+    converged: ratio fell below target      steps: steps taken; ratio: final ratio
+    ratio_history: ratio after every step   max_displacement: m, largest block
+                                            displacement during the stage
+    moved: ids of blocks that moved more than the threshold during the stage
+    falling: ids of blocks that lost every contact and keep speeding up (key blocks)
+    slipped, opened: ids of contacts (rows of Model.contacts) that slipped or opened
+                     during the stage
+    """
 
     converged: bool
     steps: int
     ratio: float
     target: float
+    ratio_history: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    max_displacement: float = 0.0
+    moved: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    falling: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    slipped: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    opened: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @property
+    def stable(self):
+        """Equilibrium reached and no block falling."""
+        return self.converged and len(self.falling) == 0
 
     def __str__(self):
         verdict = "converged" if self.converged else "NOT converged (step cap hit)"
-        return f"{verdict}: ratio {self.ratio:.3g} (target {self.target:.3g}) after {self.steps} steps"
+        text = f"{verdict}: ratio {self.ratio:.3g} (target {self.target:.3g}) after {self.steps} steps"
+        if len(self.ratio_history):
+            text += (f"; max displacement {self.max_displacement:.3g} m, {len(self.moved)} blocks "
+                     f"moved, {len(self.falling)} falling, {len(self.slipped)} contacts slipped, "
+                     f"{len(self.opened)} opened")
+        return text
+
+
+class History:
+    """A quantity recorded every `every` steps: arrays step, time (s) and value."""
+
+    def __init__(self, name, fn, every):
+        self.name, self.fn, self.every = name, fn, every
+        self._rows = []
+
+    def take(self, model):
+        self._rows.append((model.step, model.time, self.fn(model)))
+
+    @property
+    def step(self):
+        return np.array([r[0] for r in self._rows], dtype=np.int64)
+
+    @property
+    def time(self):
+        return np.array([r[1] for r in self._rows])
+
+    @property
+    def value(self):
+        return np.array([r[2] for r in self._rows])
+
+    def __len__(self):
+        return len(self._rows)
 
 
 @dataclass(frozen=True)
@@ -103,12 +160,15 @@ class Model:
         self._broad_angle = np.zeros(0)
         self._broad_stale = True
         self._skin = 0.0
+        self._touch = OPENING_TOLERANCE
         self._user_dt = None
         self._dt_limit = None
         self._force_c = np.zeros((0, 2))
         self._load = np.zeros(0)
         self._ratio = np.inf
         self._good = None
+        self._histories = {}
+        self._insitu = None
 
     # ---------------------------------------------------------------- building
     def add_block(self, vertices, rock=None, fixed=False, joint=None):
@@ -306,24 +366,186 @@ class Model:
         finally:
             self.viscous = old_viscous
 
-    def solve(self, ratio=1e-5, max_steps=200_000, damping=0.8):
+    def solve(self, ratio=1e-5, max_steps=200_000, damping=0.8, moved=None):
         """Cycle to static equilibrium with local damping until the ratio of the largest
         unbalanced force to the mean applied force falls below `ratio`, or `max_steps`
-        is reached (then a warning says so and the result reports it)."""
+        is reached (then a warning says so and the result reports it).
+
+        Blocks that lose every contact and keep speeding up are reported as falling and
+        left out of the ratio, so the rest of the model can still reach equilibrium.
+        `moved` (m) is the displacement that counts a block as moved in the report;
+        default 1 % of the median block size.  Returns a SolveResult, the stage report.
+        """
         if not (math.isfinite(ratio) and ratio > 0):
             raise BlockdemError(f"solve(ratio={ratio!r}) needs a ratio > 0")
         alpha = _fraction("damping", damping)
         dt = self.dt
         self._keep_good()
+        b = self._blocks
+        start = b.pos.copy()
+        self._contacts.state &= ~int(ContactState.SLIPPED | ContactState.OPENED)
+        history = np.empty(max_steps)
+        speed = None
         steps = 0
-        while steps < max_steps:
+        converged = False
+        while steps < max_steps and not converged:
             self._cycle(dt, alpha)
+            history[steps] = self._ratio
             steps += 1
-            if self._ratio < ratio:
-                return SolveResult(True, steps, self._ratio, ratio)
-        result = SolveResult(False, steps, self._ratio, ratio)
-        warnings.warn(f"Model.solve: {result}", RuntimeWarning, stacklevel=2)
+            converged = self._ratio < ratio
+            if steps % DETACH_CHECK_EVERY == 0:
+                speed = self._mark_detached(speed)
+        result = self._report(converged, steps, ratio, history[:steps], start, moved)
+        if not converged:
+            warnings.warn(f"Model.solve: {result}", RuntimeWarning, stacklevel=2)
         return result
+
+    def _mark_detached(self, last_speed):
+        """Flag free blocks with no loaded contact whose speed grew since the last check
+        (they fall); clear the flag of blocks that carry load again."""
+        b = self._blocks
+        speed = np.hypot(b.vel[:, 0], b.vel[:, 1])
+        free = (b.flags & int(BlockFlag.FIXED | BlockFlag.REMOVED)) == 0
+        loose = free & (self._load == 0.0)
+        if last_speed is not None and len(last_speed) == len(speed):
+            falling = loose & (speed > last_speed)
+            b.flags[falling] |= int(BlockFlag.DETACHED)
+        b.flags[~loose] &= ~int(BlockFlag.DETACHED)
+        return speed
+
+    def _report(self, converged, steps, target, history, start, moved):
+        b, c = self._blocks, self._contacts
+        live = (b.flags & int(BlockFlag.REMOVED)) == 0
+        travel = np.where(live, np.hypot(*(b.pos - start).T), 0.0)
+        if moved is None:
+            moved = 0.01 * float(np.median(np.sqrt(b.area[live]))) if live.any() else 0.0
+        return SolveResult(
+            converged=converged, steps=steps, ratio=self._ratio, target=target,
+            ratio_history=history.copy(), max_displacement=float(travel.max(initial=0.0)),
+            moved=np.flatnonzero(travel > moved),
+            falling=np.flatnonzero(b.flags & int(BlockFlag.DETACHED)),
+            slipped=np.flatnonzero(c.state & int(ContactState.SLIPPED)),
+            opened=np.flatnonzero(c.state & int(ContactState.OPENED)))
+
+    # ---------------------------------------------------------------- stages
+    def insitu(self, sxx, syy, sxy=0.0, gradient=(0.0, 0.0, 0.0), datum=0.0):
+        """Set every touching contact's force to the traction of an in situ stress field
+        (Pa, tension positive as in UDEC: compression is negative):
+
+            sigma(y) = (sxx, syy, sxy) + gradient * (y - datum),   gradient in Pa/m,
+
+        e.g. gradient = (k0 rho g, rho g, 0) for a gravitational field below a datum.
+        Pair it with boundary conditions that carry the same stress (boundary()), so
+        the model starts in equilibrium."""
+        stress = np.array([sxx, syy, sxy], dtype=float)
+        grad = np.asarray(gradient, dtype=float)
+        if not (np.isfinite(stress).all() and grad.shape == (3,) and np.isfinite(grad).all()):
+            raise BlockdemError(f"insitu: stresses {stress.tolist()} and gradient {grad.tolist()} "
+                                f"must be finite (gradient has 3 components)")
+        self._broad_phase()
+        self._narrow_phase()
+        c = self._contacts
+        touching = c.gap <= self._touch
+        px, py, pxy = stress_at(c.point[touching], stress, grad, datum)
+        fn, fs = contact_forces(c.normal[touching], px, py, pxy, c.length[touching])
+        kn = self._table()[c.material[touching], 0] * c.length[touching]
+        c.fn[touching], c.fs[touching] = fn, fs
+        c.un0[touching] = fn / kn + c.gap[touching]
+        c.us[touching] = 0.0
+        self._insitu = (stress, grad, float(datum))
+
+    def boundary(self, kind, side, stress=None, velocity=(0.0, 0.0)):
+        """Condition on one side ('left', 'right', 'bottom', 'top') of the assembly:
+
+        'fixed'    the blocks on that side are fixed (moving with `velocity`, m/s);
+        'roller'   they slide along the side: the normal velocity is held at zero;
+        'traction' a stress (sxx, syy, sxy) in Pa, tension positive, acts on their outer
+                   edges; stress=None takes the field set by insitu(), gradient included.
+        Returns the ids of the blocks on that side."""
+        b = self._blocks
+        try:
+            edges = side_edges(b.vert_world, b.vert_start, b.flags, side)
+        except ValueError as err:
+            raise BlockdemError(str(err)) from None
+        ids = np.unique(edges[0])
+        if kind == "fixed":
+            self.fix(ids, velocity=velocity)
+        elif kind == "roller":
+            hold = BlockFlag.HOLD_X if side in ("left", "right") else BlockFlag.HOLD_Y
+            b.flags[ids] |= int(hold)
+            b.vel[ids, 0 if hold == BlockFlag.HOLD_X else 1] = 0.0
+        elif kind == "traction":
+            if stress is None:
+                if self._insitu is None:
+                    raise BlockdemError("boundary('traction') needs stress= or a prior insitu()")
+                field_, grad, datum = self._insitu
+            else:
+                field_ = np.asarray(stress, dtype=float)
+                grad, datum = np.zeros(3), 0.0
+                if field_.shape != (3,) or not np.isfinite(field_).all():
+                    raise BlockdemError(f"boundary stress must be (sxx, syy, sxy), got {stress!r}")
+            force, moment = traction_loads(b.vert_world, b.pos, edges, field_, grad, datum, b.n)
+            b.ext_force += force
+            b.ext_moment += moment
+        else:
+            raise BlockdemError(f"boundary kind {kind!r} is not 'fixed', 'roller' or 'traction'")
+        return ids
+
+    def excavate(self, shape, fraction=0.5):
+        """Remove the blocks inside `shape` (a shapely polygon or vertex list): those with
+        more than `fraction` of their area inside.  Warns when nothing is removed, and
+        when blocks straddle the outline (cut it into the blocks first: bd.cut(...,
+        outlines=[shape])).  Returns the removed ids; their ids stay reserved."""
+        region = shape if isinstance(shape, shapely.Geometry) else shapely.Polygon(shape)
+        outlines = self._outlines()
+        ids = np.array(list(outlines.keys()), dtype=np.int64)
+        polys = np.array(list(outlines.values()), dtype=object)
+        if not len(ids):
+            warnings.warn("excavate: the model has no blocks", RuntimeWarning, stacklevel=2)
+            return ids
+        inside = shapely.area(shapely.intersection(polys, region)) / shapely.area(polys)
+        straddle = ids[(inside > 1e-6) & (inside < 1.0 - 1e-6)]
+        if len(straddle):
+            warnings.warn(f"excavate: {len(straddle)} blocks straddle the outline (e.g. block "
+                          f"{straddle[0]}); cut the outline into the blocks first",
+                          RuntimeWarning, stacklevel=2)
+        gone = ids[inside > fraction]
+        if not len(gone):
+            warnings.warn("excavate: the region removes no block", RuntimeWarning, stacklevel=2)
+        self.remove(gone)
+        return gone
+
+    def remove(self, ids_or_mask):
+        """Take blocks out of the model (their ids stay reserved and become stale)."""
+        ids = self._ids(ids_or_mask)
+        b, c = self._blocks, self._contacts
+        b.flags[ids] |= int(BlockFlag.REMOVED)
+        b.flags[ids] &= ~int(BlockFlag.DETACHED)
+        for name in ("inv_mass", "inv_inertia", "omega", "ext_moment"):
+            getattr(b, name)[ids] = 0.0
+        b.vel[ids] = 0.0
+        b.ext_force[ids] = 0.0
+        gone = np.zeros(b.n, dtype=bool)
+        gone[ids] = True
+        c.select(~(gone[c.a] | gone[c.b]))
+        self._force_c = np.zeros((c.n, 2))
+        self._changed()
+
+    def history(self, name, fn, every=10):
+        """Record fn(model) every `every` steps under `name`; returns the History (also
+        in model.histories[name])."""
+        if not callable(fn):
+            raise BlockdemError(f"history {name!r}: fn must be callable")
+        if int(every) < 1:
+            raise BlockdemError(f"history {name!r}: every = {every!r} must be >= 1")
+        record = History(name, fn, int(every))
+        self._histories[name] = record
+        return record
+
+    @property
+    def histories(self):
+        """dict name -> History of the recorded quantities."""
+        return dict(self._histories)
 
     def _keep_good(self):
         self._good = (self._blocks.snapshot(), self._contacts.snapshot(), self.time, self.step)
@@ -344,9 +566,9 @@ class Model:
         # 4. sum forces onto blocks
         gather_forces(c.a, c.b, c.point, self._force_c, b.pos, b.force, b.moment, self._load)
         # 5. integrate motion
-        worst, applied = integrate(b.pos, b.vel, b.angle, b.omega, b.force, b.moment, b.mass,
-                                   b.inv_mass, b.inv_inertia, b.flags, self._load, self.gravity,
-                                   dt, alpha)
+        worst, applied = integrate(b.pos, b.vel, b.angle, b.omega, b.force, b.moment,
+                                   b.ext_force, b.ext_moment, b.mass, b.inv_mass, b.inv_inertia,
+                                   b.flags, self._load, self.gravity, dt, alpha)
         place_vertices(b.pos, b.angle, b.vert_local, b.core_local, b.vert_start, b.vert_world,
                        b.core_world)
         self.time += dt
@@ -358,6 +580,9 @@ class Model:
             self._unstable(dt)
         if self.step % CHECKPOINT_EVERY == 0:
             self._keep_good()
+        for record in self._histories.values():
+            if self.step % record.every == 0:
+                record.take(self)
 
     def _table(self):
         return joint_table(self.joints)
@@ -371,6 +596,8 @@ class Model:
         live = (b.flags & int(BlockFlag.REMOVED)) == 0
         size = float(np.median(np.sqrt(b.area[live]))) if live.any() else 1.0
         self._skin = SKIN_FRACTION * size
+        # blocks cut from one polygon touch with round-off gaps; this counts as touching
+        self._touch = max(OPENING_TOLERANCE, TOUCH_FRACTION * size)
         update_bbox(b.vert_world, b.core_world, b.radius, b.vert_start, b.flags,
                     0.5 * self._skin, b.bbox)
         self._pairs = broad_phase(b.bbox, b.flags)
@@ -399,11 +626,11 @@ class Model:
         # a new contact that does not touch yet starts open; one that touches at a
         # block's first step is an intact joint and takes the bond
         born = ~kept
-        new.state[born & (new.gap > OPENING_TOLERANCE)] = int(ContactState.OPEN)
+        new.state[born & (new.gap > self._touch)] = int(ContactState.OPEN)
         fresh = born & (((b.flags[new.a] | b.flags[new.b]) & int(BlockFlag.FRESH)) != 0)
         table = self._table()
         bondable = (table[new.material, 3] > 0) | (table[new.material, 4] > 0)
-        new.state[fresh & bondable & (new.gap <= OPENING_TOLERANCE)] = int(ContactState.BONDED)
+        new.state[fresh & bondable & (new.gap <= self._touch)] = int(ContactState.BONDED)
         self._contacts = new
         if len(self._force_c) != new.n:
             self._force_c = np.zeros((new.n, 2))
@@ -492,6 +719,16 @@ class Model:
                             normal=c.normal.copy(), fn=c.fn.copy(), fs=c.fs.copy(),
                             length=c.length.copy(), gap=c.gap.copy(), kind=c.kind.copy(),
                             state=c.state.copy())
+
+    @property
+    def stress(self):
+        """float64[N, 3] (Pa): average stress (sxx, syy, sxy) of each block from its
+        contact forces, tension positive (stress.block_stress)."""
+        b, c = self._blocks, self._contacts
+        out = np.zeros((b.n, 3))
+        if c.n and len(self._force_c) == c.n:
+            block_stress(c.a, c.b, c.point, self._force_c, b.pos, b.area, out)
+        return out
 
     @property
     def energy(self):

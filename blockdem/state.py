@@ -23,6 +23,9 @@ class BlockFlag(enum.IntFlag):
     DISC = 2       # a disc: one core point, rounding radius = disc radius
     REMOVED = 4    # excavated: no contacts, not integrated, row kept for its id
     FRESH = 8      # added since the last cycle: its first contacts take the joint's bond
+    HOLD_X = 16    # roller: x velocity held at its prescribed value
+    HOLD_Y = 32    # roller: y velocity held at its prescribed value
+    DETACHED = 64  # no closed contact and speeding up: falling, left out of the ratio
 
 
 class ContactKind(enum.IntEnum):
@@ -45,6 +48,7 @@ class Blocks:
     pos: float64[n, 2] (m) centroid      vel: float64[n, 2] (m/s)
     angle: float64[n] (rad)              omega: float64[n] (rad/s)
     force: float64[n, 2] (N)             moment: float64[n] (N m) summed contact loads
+    ext_force: float64[n, 2] (N)         ext_moment: float64[n] (N m) boundary loads
     mass, inertia: float64[n] (kg, kg m^2) per metre of thickness
     inv_mass, inv_inertia: float64[n], zero for fixed or removed blocks
     radius: float64[n] (m) corner rounding (disc radius for discs)
@@ -60,7 +64,7 @@ class Blocks:
     convex: bool[m] which vertices are convex corners
     """
 
-    ARRAYS2 = ("pos", "vel", "force", "pos0", "bbox")
+    ARRAYS2 = ("pos", "vel", "force", "ext_force", "pos0", "bbox")
 
     def __init__(self):
         self.n = 0
@@ -70,6 +74,8 @@ class Blocks:
         self.omega = np.zeros(0)
         self.force = np.zeros((0, 2))
         self.moment = np.zeros(0)
+        self.ext_force = np.zeros((0, 2))
+        self.ext_moment = np.zeros(0)
         self.mass = np.zeros(0)
         self.inertia = np.zeros(0)
         self.inv_mass = np.zeros(0)
@@ -90,7 +96,7 @@ class Blocks:
         self.corner_length = np.zeros(0)
         self.convex = np.zeros(0, dtype=np.bool_)
 
-    PER_BLOCK = ("angle", "omega", "moment", "mass", "inertia", "inv_mass", "inv_inertia",
+    PER_BLOCK = ("angle", "omega", "moment", "ext_moment", "mass", "inertia", "inv_mass", "inv_inertia",
                  "radius", "flags", "joint", "area", "perimeter", "reach")
     PER_VERTEX = ("vert_local", "core_local", "vert_world", "core_world", "corner_length",
                   "convex")
@@ -207,8 +213,9 @@ def disc_rows(centres, radii, density, joint, fixed):
 def _append_block(rows, centroid, mass, inertia, area, r, joint, fixed, DISC, local, core,
                   convex, corner_length, perimeter, reach):
     flags = BlockFlag.FRESH | (BlockFlag.DISC if DISC else 0) | (BlockFlag.FIXED if fixed else 0)
-    values = dict(pos=[centroid], vel=[[0.0, 0.0]], force=[[0.0, 0.0]], pos0=[centroid],
-                  bbox=[[0.0, 0.0, 0.0, 0.0]], angle=0.0, omega=0.0, moment=0.0, mass=mass,
+    values = dict(pos=[centroid], vel=[[0.0, 0.0]], force=[[0.0, 0.0]], ext_force=[[0.0, 0.0]],
+                  pos0=[centroid], bbox=[[0.0, 0.0, 0.0, 0.0]], angle=0.0, omega=0.0,
+                  moment=0.0, ext_moment=0.0, mass=mass,
                   inertia=inertia, inv_mass=0.0 if fixed else 1.0 / mass,
                   inv_inertia=0.0 if fixed else 1.0 / inertia, radius=r, flags=int(flags),
                   joint=joint, area=area, perimeter=perimeter, reach=reach + r)

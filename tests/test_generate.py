@@ -5,6 +5,7 @@ import time
 import numpy as np
 import pytest
 import shapely
+import shapely.affinity
 from shapely.geometry import Polygon
 
 from blockdem.errors import GeometryError, MaterialError
@@ -13,7 +14,8 @@ from blockdem.geometry import signed_area
 
 
 def areas(blocks):
-    return np.array([signed_area(v) for v in blocks])
+    """Block areas, each about its first vertex (exact far from the origin too)."""
+    return np.array([signed_area(v - v[0]) for v in blocks])
 
 
 def check_partition(blocks, region):
@@ -24,7 +26,8 @@ def check_partition(blocks, region):
     err = abs(a.sum() - region.area) / region.area
     print(f"area error {err:.2e} over {len(blocks)} blocks (bound 1e-9)")
     assert err < 1e-9
-    polys = np.array([Polygon(v) for v in blocks])
+    polys = np.array([Polygon(v - region.bounds[:2]) for v in blocks])
+    region = shapely.affinity.translate(region, -region.bounds[0], -region.bounds[1])
     i, j = shapely.STRtree(polys).query(polys, predicate="intersects")
     keep = i < j
     overlap = shapely.area(shapely.intersection(polys[i[keep]], polys[j[keep]])).sum()
@@ -317,3 +320,25 @@ def test_lines_in_concave_region_are_linestrings():
     assert len(lines) == 1 + 2 * 3  # y = 0.5 spans the U; y = 1.5, 2.5, 3.5 cross both arms
     blocks = cut(region, [JointSet(0, 1.0, origin=(0, 0.5))])
     check_partition(blocks, region)
+
+
+def test_mine_coordinates_far_from_origin():
+    """A 20 m model at UTM-like coordinates: noding, validation and areas stay exact."""
+    x0, y0 = 500_000.0, 7_000_000.0
+    region = box(x0, y0, x0 + 20, y0 + 20)
+    sets = [JointSet(30, 0.8, origin=(x0, y0)), JointSet(120, 0.9, origin=(x0, y0), trace=3.0,
+                                                         gap=1.0)]
+    hole = circle((x0 + 10, y0 + 10), 3.0)
+    blocks = cut(region, sets, outlines=[hole])
+    check_partition(blocks, region)
+    assert abs(areas(blocks)[inside(blocks, hole)].sum() - hole.area) < 1e-9 * hole.area
+
+
+def test_outline_around_a_hole_in_the_region():
+    """Two nested rings (the region's hole, an outline around it) both get split."""
+    region = box(0, 0, 10, 10).difference(circle((5, 5), 1.0, segments=16))
+    ring = circle((5, 5), 2.5, segments=24)
+    blocks = cut(region, [], outlines=[ring])
+    assert len(blocks) == 4
+    check_partition(blocks, region)
+    assert inside(blocks, ring).sum() == 2

@@ -38,10 +38,12 @@ def test_time_step_below_limit_runs_and_default_uses_safety_factor():
 
 
 def test_limit_matches_single_block_estimate():
-    """For a 1 m square, m_eff = I / R^2 = m / 3 and the perimeter is 4 m."""
+    """For a 1 m square, m_eff = I / R^2 with I = m / 6 and R the corner distance plus
+    the 2 % rounding, and the perimeter is 4 m."""
     model = _model()
     m = 2600.0
-    expected = 2.0 * (m / 3.0 / (1e10 * 4.0)) ** 0.5
+    reach = 0.5 ** 0.5 + 0.02
+    expected = 2.0 * (m / 6.0 / reach ** 2 / (1e10 * 4.0)) ** 0.5
     assert abs(model.dt_limit - expected) / expected < 1e-12
 
 

@@ -1,0 +1,582 @@
+"""Block generation: region shapes, joint sets and the cutting of a region into blocks.
+
+This runs once, before the first cycle: `cut` turns a region, joint sets (as UDEC's
+generator) and excavation outlines into validated CCW vertex arrays, one per block,
+which the model then turns into state.  Everything geometric is done by shapely 2 in
+bulk; Python loops run over joint lines and finished blocks, never over pairs.
+"""
+
+import math
+from dataclasses import dataclass
+from functools import partial
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from .errors import BlockdemError, GeometryError, MaterialError
+from .geometry import as_polygon
+
+_JITTER_KEYS = ("dip", "spacing", "trace", "gap")
+
+
+# --------------------------------------------------------------------------- shapes
+
+def box(x0, y0, x1, y1):
+    """Rectangle [x0, x1] x [y0, y1] (m) as a shapely Polygon, counter-clockwise."""
+    x0, y0, x1, y1 = (_finite(v, f"box: {n}")
+                      for v, n in zip((x0, y0, x1, y1), ("x0", "y0", "x1", "y1")))
+    if not x1 > x0:
+        raise GeometryError(f"box: x1 = {x1:g} must be greater than x0 = {x0:g}")
+    if not y1 > y0:
+        raise GeometryError(f"box: y1 = {y1:g} must be greater than y0 = {y0:g}")
+    return Polygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+
+
+def circle(center, radius, segments=64):
+    """Regular polygon of `segments` sides inscribed in the circle of `radius` (m) about
+    `center` (m), as a shapely Polygon.
+
+    The first vertex lies at angle 0, so vertices sit on the horizontal and (for
+    `segments` divisible by 4) vertical diameters.  Its area is
+    segments/2 * radius^2 * sin(2 pi / segments), slightly less than pi radius^2.
+    """
+    cx, cy = _point(center, "circle: center")
+    radius = _positive(radius, "circle: radius")
+    segments = _count(segments, "circle: segments", 3)
+    c, s = _unit_circle(2.0 * np.pi * np.arange(segments) / segments)
+    return Polygon(np.column_stack([cx + radius * c, cy + radius * s]))
+
+
+def horseshoe(center, width, height, segments=32):
+    """D-shaped tunnel outline (shapely Polygon): flat floor of `width` (m), vertical
+    walls, and a semicircular roof of diameter `width` inscribed with `segments` chords.
+
+    `center` (m) is the midpoint of the floor, because tunnels are set out from their
+    floor level; the crown is at center + (0, height).  `height` (m) is the total height,
+    floor to crown, at least width / 2 (then the walls vanish and the shape is a half disc).
+    """
+    cx, cy = _point(center, "horseshoe: center")
+    width = _positive(width, "horseshoe: width")
+    height = _positive(height, "horseshoe: height")
+    segments = _count(segments, "horseshoe: segments", 2)
+    r = 0.5 * width
+    if height < r * (1.0 - 1e-12):
+        raise GeometryError(f"horseshoe: height = {height:g} m must be at least "
+                            f"width / 2 = {r:g} m")
+    wall = height - r if height - r > 1e-12 * r else 0.0
+    c, s = _unit_circle(np.pi * np.arange(segments + 1) / segments)
+    roof = np.column_stack([cx + r * c, cy + wall + r * s])
+    if wall == 0.0:
+        return Polygon(roof)  # the roof's ends are the floor's corners
+    return Polygon(np.vstack([[(cx - r, cy), (cx + r, cy)], roof]))
+
+
+# ------------------------------------------------------------------------ joint sets
+
+@dataclass(frozen=True)
+class JointSet:
+    """A set of parallel joints, as UDEC's joint-set generator.
+
+    dip:     angle of the joint trace (degrees), counter-clockwise from the x axis:
+             0 horizontal, 90 vertical.
+    spacing: normal distance between neighbouring joints (m), > 0; one joint passes
+             through `origin`.
+    origin:  (x, y) point (m) on one joint, and where the segments of each joint start.
+    trace:   length (m) of each joint segment along its line; None = persistent joints.
+    gap:     length (m) of intact rock between segments along a line (>= 0).  Segments
+             start at the projection of `origin` onto each line and repeat both ways,
+             [j (trace + gap), j (trace + gap) + trace] along the dip direction.
+    jitter:  maximum uniform deviation of each quantity: a dict with any of the keys
+             "dip" (degrees), "spacing", "trace", "gap" (m), or a 4-tuple in that order.
+             Each line gets its own dip and offset deviation (pivoting about the foot of
+             the normal from `origin`), each segment its own trace and gap.  Stored as
+             the 4-tuple.
+    seed:    non-negative int seeding the jitter.  Deviations of joint line k come from
+             their own stream (seed, k), so a set gives the same joints in any region.
+             None with jitter: a fresh seed is drawn once here and stored, so the set
+             stays reproducible from its repr.
+    """
+
+    dip: float
+    spacing: float
+    origin: tuple = (0.0, 0.0)
+    trace: float | None = None
+    gap: float = 0.0
+    jitter: object = None
+    seed: int | None = None
+
+    def __post_init__(self):
+        put = partial(object.__setattr__, self)  # frozen: store the normalised values
+        put("dip", _param(self.dip, "dip", "any finite angle (degrees)"))
+        spacing = _param(self.spacing, "spacing", "spacing > 0 (m)")
+        if not spacing > 0:
+            raise MaterialError(f"JointSet: spacing = {spacing:g} m; allowed: spacing > 0 (m)")
+        put("spacing", spacing)
+        try:
+            put("origin", _point(self.origin, "JointSet: origin"))
+        except GeometryError as e:
+            raise MaterialError(str(e)) from None
+        if self.trace is not None:
+            trace = _param(self.trace, "trace", "trace > 0 (m) or None (persistent)")
+            if not trace > 0:
+                raise MaterialError(f"JointSet: trace = {trace:g} m; allowed: trace > 0 (m) "
+                                    f"or None (persistent)")
+            put("trace", trace)
+        gap = _param(self.gap, "gap", "gap >= 0 (m)")
+        if not gap >= 0:
+            raise MaterialError(f"JointSet: gap = {gap:g} m; allowed: gap >= 0 (m)")
+        if self.trace is None and gap > 0:
+            raise MaterialError(f"JointSet: gap = {gap:g} m needs a trace; persistent joints "
+                                f"(trace=None) have no gaps")
+        put("gap", gap)
+        if self.seed is not None and (not isinstance(self.seed, (int, np.integer))
+                                      or isinstance(self.seed, bool) or self.seed < 0):
+            raise MaterialError(f"JointSet: seed = {self.seed!r}; allowed: a non-negative int "
+                                f"or None")
+        jitter = _jitter(self.jitter, spacing, self.trace, gap)
+        put("jitter", jitter)
+        if jitter is not None and self.seed is None:
+            put("seed", int(np.random.SeedSequence().entropy))
+        elif self.seed is not None:
+            put("seed", int(self.seed))
+
+    def lines(self, region, clip=True):
+        """The joint segments of this set that cross `region` (shapely Polygon or vertex
+        list), as a numpy object array of shapely LineStrings, clipped to the region (a
+        segment cut by a concave region gives several) unless `clip` is False."""
+        region = _region(region)
+        segments = self._segments(region.bounds)
+        if len(segments) == 0:
+            return np.empty(0, dtype=object)
+        shapely.prepare(region)
+        lines = shapely.linestrings(segments)
+        lines = lines[shapely.intersects(region, lines)]
+        if not clip:
+            return lines
+        parts = shapely.get_parts(shapely.intersection(lines, region))
+        return parts[shapely.get_type_id(parts) == shapely.GeometryType.LINESTRING]
+
+    def _segments(self, bounds):
+        """float64[m, 2, 2]: end points (m) of every segment of this set that may cross
+        the box `bounds` = (xmin, ymin, xmax, ymax); the caller clips them exactly."""
+        x0, y0, x1, y1 = bounds
+        o = np.array(self.origin)
+        corners = np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1)]) - o
+        jd, js, jt, jg = self.jitter if self.jitter is not None else (0.0, 0.0, 0.0, 0.0)
+        # joint indices k whose line (offset k*spacing +- js, turned by up to jd) may reach
+        # the box: turning moves a corner's offset by at most reach*(1 - cos + sin), and no
+        # line reaching the box is farther from the origin than its farthest corner
+        d, n = _direction(self.dip)
+        s = corners @ n
+        reach = np.hypot(corners[:, 0], corners[:, 1]).max()
+        tilt = reach * ((1 - math.cos(math.radians(jd))) + math.sin(math.radians(jd))) \
+            if jd < 90 else 2 * reach
+        lo = max(s.min() - tilt, -reach) - js
+        hi = min(s.max() + tilt, reach) + js
+        ks = np.arange(math.floor(lo / self.spacing), math.ceil(hi / self.spacing) + 1)
+        pad = 1e-6 * (reach + np.ptp(corners) + 1.0)  # persistent lines overshoot the box
+        out = []
+        for k in ks:
+            rng = self._rng(k, 0)
+            dip = self.dip + rng.uniform(-jd, jd)
+            offset = k * self.spacing + rng.uniform(-js, js)
+            dk, nk = _direction(dip)
+            sk = corners @ nk
+            if not sk.min() <= offset <= sk.max():
+                continue
+            t = corners @ dk
+            tmin, tmax = t.min(), t.max()
+            if self.trace is None:
+                t0, t1 = np.array([tmin - pad]), np.array([tmax + pad])
+            else:
+                t0, t1 = self._along(k, tmin, tmax)
+            foot = o + offset * nk
+            out.append(np.stack([foot + t0[:, None] * dk, foot + t1[:, None] * dk], axis=1))
+        return np.concatenate(out) if out else np.empty((0, 2, 2))
+
+    def _along(self, k, tmin, tmax):
+        """Start and end (m along the line from the foot of the origin) of the segments
+        of line k that overlap [tmin, tmax]."""
+        _, _, jt, jg = self.jitter if self.jitter is not None else (0.0, 0.0, 0.0, 0.0)
+        period = self.trace + self.gap
+        if jt == 0 and jg == 0:
+            j = np.arange(math.floor(tmin / period) - 1, math.ceil(tmax / period) + 1)
+            t0 = j * period
+            t1 = t0 + self.trace
+        else:
+            shortest = (self.trace - jt) + (self.gap - jg)  # > 0, checked in _jitter
+            n_fwd = math.ceil(max(tmax, 0.0) / shortest) + 1
+            n_bwd = math.ceil(max(-tmin, 0.0) / shortest) + 1
+            # columns: trace and gap of each segment, forward and backward from the foot
+            fwd = (self.trace, self.gap) + self._rng(k, 1).uniform(-1, 1, (n_fwd, 2)) * (jt, jg)
+            bwd = (self.trace, self.gap) + self._rng(k, 2).uniform(-1, 1, (n_bwd, 2)) * (jt, jg)
+            # forward: segment j starts after segments 0..j-1 and their gaps
+            f0 = np.concatenate([[0.0], np.cumsum(fwd.sum(axis=1))[:-1]])
+            f1 = f0 + fwd[:, 0]
+            # backward: segment -j ends one gap before segment -j+1 starts
+            b1 = -np.cumsum(bwd[:, 1]) - np.concatenate([[0.0], np.cumsum(bwd[:-1, 0])])
+            b0 = b1 - bwd[:, 0]
+            t0, t1 = np.concatenate([b0[::-1], f0]), np.concatenate([b1[::-1], f1])
+        keep = (t1 > tmin) & (t0 < tmax)
+        return t0[keep], t1[keep]
+
+    def _rng(self, k, stream):
+        """Generator of line k's deviations: stream 0 its dip and offset, 1 and 2 its
+        segments forward and backward.  Without jitter it draws zeros only."""
+        if self.jitter is None:
+            return _NO_JITTER
+        zig = 2 * int(k) if k >= 0 else -2 * int(k) - 1  # SeedSequence wants k >= 0
+        return np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(zig, stream)))
+
+
+class _NoJitter:
+    """Stands in for a Generator when a set has no jitter: every deviation is zero."""
+
+    @staticmethod
+    def uniform(low, high, size=None):
+        return 0.0 if size is None else np.zeros(size)
+
+
+_NO_JITTER = _NoJitter()
+
+
+# ---------------------------------------------------------------------------- cutting
+
+def cut(region, joint_sets, outlines=(), min_area=None):
+    """Cut `region` into blocks along the joints of `joint_sets` and the boundaries of
+    `outlines` (excavations to come), as UDEC's generator does.
+
+    region:     shapely Polygon (holes allowed) or a vertex list (m).
+    joint_sets: JointSet or sequence of them.
+    outlines:   shapely (Multi)Polygons or vertex lists whose boundaries become cuts.
+    min_area:   faces smaller than this (m^2; default 1e-9 x region area) are slivers
+                from near-coincident cuts: each is merged into its largest neighbour
+                sharing an edge, so no area is lost (the joint between them goes).
+
+    Returns a list of float64[n, 2] counter-clockwise vertex arrays (m), one per block,
+    sorted by centroid y then x, each starting at its lowest (then leftmost) vertex; their
+    areas sum to the region's.  A segment that does not connect to others is ignored and
+    its block stays whole (UDEC's rule); a joint on the region's boundary adds nothing.
+    Vertices where a neighbour's corner touches an edge are dropped (contacts are
+    corner-to-edge, so they are not needed).  A block that would enclose another (an
+    outline inside one block, or a region with holes) is split by a horizontal cut
+    through each hole, since a block is one simple polygon.
+    """
+    region = _region(region)
+    joint_sets = [joint_sets] if isinstance(joint_sets, JointSet) else list(joint_sets)
+    for i, js in enumerate(joint_sets):
+        if not isinstance(js, JointSet):
+            raise MaterialError(f"cut: joint_sets[{i}] is a {type(js).__name__}, not a JointSet")
+    rings = [part.boundary for i, o in enumerate(outlines)
+             for part in shapely.get_parts(_outline(o, f"outlines[{i}]"))]
+    area = region.area
+    min_area = 1e-9 * area if min_area is None else _finite(min_area, "cut: min_area")
+    if min_area < 0:
+        raise GeometryError(f"cut: min_area = {min_area:g} m^2 must be >= 0")
+
+    # cuts go in unclipped, so that the noder itself computes where they cross the
+    # boundary (a clipped end point is only near the boundary, and would dangle); snap
+    # rounding on a fine grid makes the noding robust: three or more cuts through one
+    # point (a corner, a joint on a box edge) meet at one node instead of leaving
+    # round-off faces of 1e-30 m^2 and clusters of vertices 1e-15 m apart
+    grid = _grid(region)
+    shapely.prepare(region)
+    linework = [np.array([region.boundary], dtype=object)]
+    linework += [js.lines(region, clip=False) for js in joint_sets]
+    if rings:
+        rings = np.array(rings, dtype=object)
+        linework.append(rings[shapely.intersects(region, rings)])
+    noded = shapely.get_parts(shapely.unary_union(np.concatenate(linework), grid_size=grid))
+    noded = noded[shapely.get_type_id(noded) == shapely.GeometryType.LINESTRING]  # no touch points
+    faces = shapely.get_parts(shapely.polygonize(noded))
+    faces = faces[shapely.contains(region, shapely.point_on_surface(faces))]
+    faces = _merge_slivers(_fill_holes(list(faces), grid), min_area, grid)
+
+    blocks = _vertex_arrays(faces, 4 * grid, np.array(region.bounds[:2]))
+    areas, centroids = _areas_centroids(blocks)
+    total = areas.sum()
+    # a lost face would show far above both round-off (1e-9 relative) and snapping
+    # (the region's vertices move by up to a grid cell, which matters only for a small
+    # region far from the origin)
+    if abs(total - area) > max(1e-9 * area, region.length * grid):
+        raise BlockdemError(f"cut: blocks cover {total:.12g} m^2 of a region of {area:.12g} m^2; "
+                            f"please report this region and joint sets")
+    return _sorted(blocks, centroids, math.dist(region.bounds[:2], region.bounds[2:]))
+
+
+def inside(blocks, shape):
+    """bool[n_blocks]: which blocks (vertex arrays, m) have their representative point
+    (a point surely inside the block, not its centroid, which a concave block may not
+    contain) inside `shape` (shapely geometry, or a vertex list)."""
+    blocks = [np.asarray(b, dtype=float) for b in blocks]
+    if not blocks:
+        return np.zeros(0, dtype=bool)
+    if not isinstance(shape, shapely.Geometry):
+        shape = Polygon(as_polygon(shape, "shape"))
+    count = [len(b) for b in blocks]
+    owner = np.repeat(np.arange(len(blocks)), count)
+    rings = shapely.linearrings(np.concatenate(blocks), indices=owner)
+    points = shapely.point_on_surface(shapely.polygons(rings))
+    shapely.prepare(shape)
+    return np.asarray(shapely.contains(shape, points), dtype=bool)
+
+
+def _fill_holes(faces, grid):
+    """Split every face with holes by a horizontal line through each hole, until every
+    face is simply connected (the hole itself is another face, or outside the region)."""
+    done, todo = [], faces
+    while todo:
+        face = todo.pop()
+        if len(face.interiors) == 0:
+            done.append(face)
+            continue
+        y = Polygon(face.interiors[0]).point_on_surface().y
+        x0, _, x1, _ = face.bounds
+        line = shapely.LineString([(x0 - 1.0, y), (x1 + 1.0, y)])  # unclipped, as in cut
+        pieces = shapely.get_parts(shapely.polygonize(
+            shapely.get_parts(shapely.unary_union([face.boundary, line], grid_size=grid))))
+        pieces = [p for p in pieces if face.contains(p.point_on_surface())]
+        if len(pieces) < 2:  # cannot happen for a line through a hole; never loop forever
+            raise GeometryError(f"cut: cannot split a block around a hole at y = {y:g} m")
+        todo += pieces
+    return done
+
+
+def _merge_slivers(faces, min_area, grid):
+    """Merge each face below `min_area` into the largest face it shares an edge with,
+    smallest first; a sliver with no such neighbour stays a block."""
+    faces = list(faces)
+    areas = np.array([f.area for f in faces])
+    slivers = np.flatnonzero(areas < min_area)
+    if slivers.size == 0:
+        return faces
+    tree = shapely.STRtree(faces)
+    owner = np.arange(len(faces))  # face i now lives in faces[root(i)]
+
+    def root(i):
+        while owner[i] != i:
+            i = owner[i]
+        return i
+
+    for s in slivers[np.argsort(areas[slivers])]:
+        near = {root(j) for j in tree.query(faces[s])} - {s}
+        best = None
+        for j in sorted(near, key=lambda j: -faces[j].area):
+            if faces[j].intersection(faces[s]).length > 0:
+                merged = shapely.union(faces[j], faces[s], grid_size=grid)
+                if merged.geom_type == "Polygon" and len(merged.interiors) == 0:
+                    best = j, merged
+                    break
+        if best is not None:
+            j, merged = best
+            faces[j], faces[s], owner[s] = merged, None, j
+    return [f for f in faces if f is not None]
+
+
+def _vertex_arrays(faces, tol, ref):
+    """Exterior vertices of each face, validated by geometry.as_polygon, starting at the
+    lowest, then leftmost vertex.  Vertices within `tol` (m) of the chord of their
+    neighbours are dropped first: T-junctions and the sub-grid kinks of snap rounding.
+    `ref` (m) is a point near the faces, the same for all so shared vertices stay equal."""
+    rings = shapely.get_exterior_ring(np.array(faces, dtype=object))
+    coords, index = shapely.get_coordinates(rings, return_index=True)
+    open_ = np.ones(len(coords), dtype=bool)
+    open_[np.flatnonzero(np.diff(np.append(index, -1)))] = False  # drop each closing point
+    coords, index = coords[open_], index[open_]
+    start = np.flatnonzero(np.diff(np.append(-1, index)))
+    count = np.diff(np.append(start, len(coords)))
+    # neighbours within each ring, all rings at once; most rings have no kink at all
+    pos = np.arange(len(coords)) - np.repeat(start, count)
+    prev = np.repeat(start, count) + (pos - 1) % np.repeat(count, count)
+    nxt = np.repeat(start, count) + (pos + 1) % np.repeat(count, count)
+    kinked = np.zeros(len(faces), dtype=bool)
+    kinked[index[_kinks(coords[prev], coords, coords[nxt], tol)[0]]] = True
+    out = []
+    for i, (a, n) in enumerate(zip(start, count)):
+        v = _drop_kinks(coords[a:a + n], tol) if kinked[i] else coords[a:a + n]
+        # as_polygon gets the ring closed, since it drops a last vertex merely allclose
+        # (rtol 1e-5) to the first, and relative to `ref`, since its tolerances scale
+        # with the coordinates and grow too coarse far from the origin
+        v = as_polygon(np.vstack([v, v[:1]]) - ref, f"block {i}") + ref
+        first = np.lexsort((v[:, 0], v[:, 1]))[0]
+        out.append(np.roll(v, -first, axis=0))
+    return out
+
+
+def _kinks(prev, v, nxt, tol):
+    """(bool[n], float64[n]): which vertices are kinks, and every vertex's distance (m)
+    from the chord of its neighbours.  A kink lies within `tol` of that chord and between
+    the neighbours; a spike (not between them) is a real, thin corner and is kept."""
+    chord, e = nxt - prev, v - prev
+    length = np.hypot(chord[:, 0], chord[:, 1])
+    off = np.abs(chord[:, 0] * e[:, 1] - chord[:, 1] * e[:, 0])
+    dist = np.where(length > 0, off / np.maximum(length, 1e-300), np.hypot(e[:, 0], e[:, 1]))
+    between = np.einsum("ij,ij->i", e, nxt - v) >= 0
+    return (dist < tol) & between, dist
+
+
+def _drop_kinks(v, tol):
+    """`v` without kinks (see _kinks), removed one at a time, straightest first, so that
+    a cluster of them leaves one vertex behind rather than none."""
+    while len(v) > 3:
+        kink, dist = _kinks(np.roll(v, 1, axis=0), v, np.roll(v, -1, axis=0), tol)
+        if not kink.any():
+            break
+        v = np.delete(v, np.flatnonzero(kink)[np.argmin(dist[kink])], axis=0)
+    return v
+
+
+def _sorted(blocks, centroid, size):
+    """Blocks ordered by centroid y, then x, rounded to 1e-9 of the region's `size` (m)
+    so that rows of a regular pattern stay rows despite round-off."""
+    key = np.round(centroid / (1e-9 * size))
+    return [blocks[i] for i in np.lexsort((key[:, 0], key[:, 1]))]
+
+
+def _areas_centroids(blocks):
+    """float64[n] areas (m^2) and float64[n, 2] centroids (m) of vertex arrays, in bulk.
+    Each block is taken about its first vertex: far from the origin (mine coordinates)
+    the shoelace terms would otherwise cancel away the digits of the area."""
+    count = np.array([len(b) for b in blocks])
+    start = np.cumsum(count) - count
+    ref = np.repeat(np.array([b[0] for b in blocks]), count, axis=0)
+    v = np.concatenate(blocks) - ref
+    pos = np.arange(len(v)) - np.repeat(start, count)
+    w = v[np.repeat(start, count) + (pos + 1) % np.repeat(count, count)]
+    cross = v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1]
+    area = 0.5 * np.add.reduceat(cross, start)
+    cx = np.add.reduceat((v[:, 0] + w[:, 0]) * cross, start) / (6 * area)
+    cy = np.add.reduceat((v[:, 1] + w[:, 1]) * cross, start) / (6 * area)
+    return area, np.column_stack([cx, cy]) + ref[start]
+
+
+# ---------------------------------------------------------------------------- helpers
+
+def _region(region, name="region"):
+    """A valid shapely Polygon from a Polygon or a vertex list; GeometryError otherwise."""
+    if isinstance(region, shapely.Geometry):
+        if region.geom_type != "Polygon":
+            raise GeometryError(f"{name}: must be a Polygon, got a {region.geom_type}")
+        if region.is_empty or not np.isfinite(shapely.get_coordinates(region)).all():
+            raise GeometryError(f"{name}: empty or not finite")
+        if not region.is_valid:
+            raise GeometryError(f"{name}: invalid polygon ({shapely.is_valid_reason(region)})")
+        if not region.area > 0:
+            raise GeometryError(f"{name}: zero area")
+        return region
+    return Polygon(as_polygon(region, name))
+
+
+def _outline(outline, name):
+    """A shapely Polygon or MultiPolygon (several excavations at once), or a vertex list."""
+    if isinstance(outline, shapely.Geometry) and outline.geom_type == "MultiPolygon":
+        for part in outline.geoms:
+            _region(part, name)
+        return outline
+    return _region(outline, name)
+
+
+def _grid(region):
+    """Snap-rounding grid (m) for noding: a power of two near 1e-13 of the region's size
+    (far below any block, far above round-off), but never finer than float64 resolves at
+    the region's coordinates."""
+    x0, y0, x1, y1 = region.bounds
+    fine = max(1e-13 * max(x1 - x0, y1 - y0), 4e-16 * max(abs(x0), abs(y0), abs(x1), abs(y1)))
+    return 2.0 ** math.ceil(math.log2(fine))
+
+
+def _direction(dip):
+    """Unit vectors along the trace at `dip` (degrees) and normal to it, exact for
+    multiples of 90 degrees so that such joints lie exactly on box edges."""
+    a = math.radians(dip)
+    c, s = math.cos(a), math.sin(a)
+    c, s = (0.0 if abs(c) < 1e-15 else c), (0.0 if abs(s) < 1e-15 else s)
+    return np.array([c, s]), np.array([-s, c])
+
+
+def _unit_circle(a):
+    """cos and sin of angles `a` (rad), with round-off zeros made exact so that points
+    at quarter turns lie exactly on the axes (and tunnel walls are exactly vertical)."""
+    c, s = np.cos(a), np.sin(a)
+    c[np.abs(c) < 1e-15] = 0.0
+    s[np.abs(s) < 1e-15] = 0.0
+    return c, s
+
+
+def _jitter(jitter, spacing, trace, gap):
+    """Jitter as a 4-tuple (dip, spacing, trace, gap) of floats, or None."""
+    if jitter is None:
+        return None
+    if isinstance(jitter, dict):
+        unknown = sorted(set(jitter) - set(_JITTER_KEYS))
+        if unknown:
+            raise MaterialError(f"JointSet: jitter key {unknown[0]!r} unknown; allowed keys: "
+                                f"{', '.join(_JITTER_KEYS)}")
+        values = [jitter.get(k, 0.0) for k in _JITTER_KEYS]
+    else:
+        values = list(jitter)
+        if len(values) != 4:
+            raise MaterialError(f"JointSet: jitter must be a dict or a 4-tuple (dip, spacing, "
+                                f"trace, gap), got {len(values)} values")
+    values = tuple(_param(v, f"jitter[{k!r}]", ">= 0") for k, v in zip(_JITTER_KEYS, values))
+    for k, v in zip(_JITTER_KEYS, values):
+        if not v >= 0:
+            raise MaterialError(f"JointSet: jitter[{k!r}] = {v:g}; allowed: >= 0")
+    jd, js, jt, jg = values
+    if not js < spacing:
+        raise MaterialError(f"JointSet: jitter['spacing'] = {js:g} m; allowed: 0 <= jitter < "
+                            f"spacing = {spacing:g} m")
+    if trace is None and (jt > 0 or jg > 0):
+        raise MaterialError("JointSet: jitter['trace'] and jitter['gap'] need a trace; "
+                            "persistent joints (trace=None) have neither")
+    if trace is not None and not jt < trace:
+        raise MaterialError(f"JointSet: jitter['trace'] = {jt:g} m; allowed: 0 <= jitter < "
+                            f"trace = {trace:g} m")
+    if not jg <= gap:
+        raise MaterialError(f"JointSet: jitter['gap'] = {jg:g} m; allowed: 0 <= jitter <= "
+                            f"gap = {gap:g} m")
+    return values
+
+
+def _param(value, name, allowed):
+    """`value` as a finite float, or MaterialError naming `name` and what is allowed."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise MaterialError(f"JointSet: {name} = {value!r} is not a number; "
+                            f"allowed: {allowed}") from None
+    if not math.isfinite(v):
+        raise MaterialError(f"JointSet: {name} = {v}; allowed: {allowed}")
+    return v
+
+
+def _finite(value, name):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise GeometryError(f"{name} = {value!r} is not a number") from None
+    if not math.isfinite(v):
+        raise GeometryError(f"{name} = {v} is not finite")
+    return v
+
+
+def _point(p, name):
+    try:
+        x, y = p
+    except (TypeError, ValueError):
+        raise GeometryError(f"{name} = {p!r} must be a point (x, y)") from None
+    return _finite(x, f"{name}[0]"), _finite(y, f"{name}[1]")
+
+
+def _positive(value, name):
+    v = _finite(value, name)
+    if not v > 0:
+        raise GeometryError(f"{name} = {v:g} must be > 0")
+    return v
+
+
+def _count(value, name, least):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+        raise GeometryError(f"{name} = {value!r} must be an integer >= {least}")
+    return int(value)
