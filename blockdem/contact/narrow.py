@@ -102,6 +102,31 @@ def _shared_length(vw, e0, e1, f0, f1):
 
 
 @njit(cache=True)
+def _nearest(cx, cy, sb, eb, b_disc, cw):
+    """Nearest feature of a core outline (vertices sb:eb of cw) to the point c:
+    (CORNER_EDGE, edge start) when it lies inside an edge, else (CORNER_CORNER, corner)."""
+    if b_disc:
+        return _CC, sb
+    d2_best = np.inf
+    feature = sb
+    t_best = 0.0
+    for j in range(sb, eb):
+        k = _next(j, sb, eb)
+        t = _param(cx, cy, cw[j, 0], cw[j, 1], cw[k, 0], cw[k, 1])
+        tc = min(max(t, 0.0), 1.0)
+        qx = cw[j, 0] + tc * (cw[k, 0] - cw[j, 0])
+        qy = cw[j, 1] + tc * (cw[k, 1] - cw[j, 1])
+        d2 = (cx - qx) ** 2 + (cy - qy) ** 2
+        if d2 < d2_best:
+            d2_best, feature, t_best = d2, j, t
+    if _interior(t_best):
+        return _CE, feature
+    if t_best >= 1.0 - END_TOLERANCE:
+        return _CC, _next(feature, sb, eb)
+    return _CC, feature
+
+
+@njit(cache=True)
 def _corner_contacts(ia, ib, vert_start, core_world, vert_world, convex, corner_length,
                      radius, flags, bbox, tol, slot, out_i, out_f):
     """Contacts of every convex corner of block ia against block ib, written from row
@@ -120,25 +145,7 @@ def _corner_contacts(ia, ib, vert_start, core_world, vert_world, convex, corner_
         if (cx + ra < bbox[ib, 0] or cx - ra > bbox[ib, 2] or cy + ra < bbox[ib, 1]
                 or cy - ra > bbox[ib, 3]):
             continue
-        # nearest point of b's core outline
-        kind = _CC
-        feature = sb
-        t_best = 0.0
-        if not b_disc:
-            d2_best = np.inf
-            for j in range(sb, eb):
-                k = _next(j, sb, eb)
-                t = _param(cx, cy, cw[j, 0], cw[j, 1], cw[k, 0], cw[k, 1])
-                tc = min(max(t, 0.0), 1.0)
-                qx = cw[j, 0] + tc * (cw[k, 0] - cw[j, 0])
-                qy = cw[j, 1] + tc * (cw[k, 1] - cw[j, 1])
-                d2 = (cx - qx) ** 2 + (cy - qy) ** 2
-                if d2 < d2_best:
-                    d2_best, feature, t_best = d2, j, t
-            if _interior(t_best):
-                kind = _CE
-            elif t_best >= 1.0 - END_TOLERANCE:
-                feature = _next(feature, sb, eb)
+        kind, feature = _nearest(cx, cy, sb, eb, b_disc, cw)
         if kind == _CE:
             k = _next(feature, sb, eb)
             ex = cw[k, 0] - cw[feature, 0]
@@ -166,19 +173,14 @@ def _corner_contacts(ia, ib, vert_start, core_world, vert_world, convex, corner_
             gap = d - ra - rb
         if gap > tol:
             continue
-        if kind == _CC:
-            # the same touch may be b's corner against a's edge: then b reports it
-            reported_by_b = False
-            if convex[feature] and not a_disc:
-                ip = _prev(i, sa, ea)
-                inx = _next(i, sa, ea)
-                fx, fy = cw[feature, 0], cw[feature, 1]
-                if _interior(_param(fx, fy, cw[ip, 0], cw[ip, 1], cw[i, 0], cw[i, 1])):
-                    reported_by_b = True
-                if _interior(_param(fx, fy, cw[i, 0], cw[i, 1], cw[inx, 0], cw[inx, 1])):
-                    reported_by_b = True
-            if reported_by_b or ia > ib:
-                continue
+        if kind == _CC and convex[feature]:
+            # b's corner sees this touch too: ask it the very same question, so that the
+            # two sides agree (round-off cannot make both skip it or both keep it)
+            back_kind, back_feature = _nearest(cw[feature, 0], cw[feature, 1], sa, ea, a_disc, cw)
+            if back_kind == _CE:
+                continue                       # b reports it, corner against a's edge
+            if back_feature == i and ia > ib:
+                continue                       # mutual corner-corner: the lower id keeps it
         # contact length: half the overlap of each edge at this corner with b's edge(s)
         length = 0.0
         if not (a_disc or b_disc):
@@ -208,8 +210,14 @@ def _corner_contacts(ia, ib, vert_start, core_world, vert_world, convex, corner_
         out_i[slot, 4] = kind
         out_f[slot, 0] = nx
         out_f[slot, 1] = ny
-        out_f[slot, 2] = cx - nx * (ra + 0.5 * gap)
-        out_f[slot, 3] = cy - ny * (ra + 0.5 * gap)
+        # the point lies midway across the gap, at the corner's sharp vertex along the
+        # surface: the two ends of a shared edge then sit at the edge's true ends, so a
+        # uniform traction gives no spurious moment whatever the rounding of each block
+        px = cx - nx * (ra + 0.5 * gap)
+        py = cy - ny * (ra + 0.5 * gap)
+        along = (vert_world[i, 0] - px) * -ny + (vert_world[i, 1] - py) * nx
+        out_f[slot, 2] = px - ny * along
+        out_f[slot, 3] = py + nx * along
         out_f[slot, 4] = gap
         out_f[slot, 5] = length
         slot += 1
