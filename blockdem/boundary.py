@@ -49,8 +49,8 @@ def side_edges(vert_world, vert_start, flags, side):
 
 
 def traction_loads(vert_world, pos, edges, stress, gradient, datum, n_blocks):
-    """Force (N) and moment (N m) on each block from the traction sigma . n on its side
-    edges: float64[n, 2] and float64[n].  The stress field is evaluated at each edge's
+    """Force (N), moment (N m) and dipole (N m: xx, yy, xy of r (outer) f) on each block
+    from the traction sigma . n on its side edges: float64[n, 2], [n], [n, 3].  The stress field is evaluated at each edge's
     midpoint (see stress_at)."""
     block, start, end = edges
     mid = 0.5 * (vert_world[start] + vert_world[end])
@@ -64,7 +64,10 @@ def traction_loads(vert_world, pos, edges, stress, gradient, datum, n_blocks):
     moment = np.zeros(n_blocks)
     np.add.at(force, block, f)
     np.add.at(moment, block, r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0])
-    return force, moment
+    dipole = np.zeros((n_blocks, 3))
+    np.add.at(dipole, block, np.column_stack(
+        [r[:, 0] * f[:, 0], r[:, 1] * f[:, 1], 0.5 * (r[:, 0] * f[:, 1] + r[:, 1] * f[:, 0])]))
+    return force, moment, dipole
 
 
 def stress_at(points, stress, gradient, datum):

@@ -28,15 +28,17 @@ SAFETY_FACTOR = 0.5
 
 @njit(cache=True)
 def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass, inv_mass,
-              inv_inertia, flags, load, gravity, dt, alpha):
+              inv_inertia, reach, flags, load, gravity, dt, alpha):
     """Advance every block one step in place; returns (max unbalanced force (N), mean
     applied force (N)) over free blocks not falling (DETACHED), the two halves of the
     static ratio.
 
     pos, vel, force, ext_force: float64[n, 2]; angle, omega, moment, ext_moment, mass,
-    inv_mass, inv_inertia, load: float64[n]; flags: int64[n]; gravity: float64[2]
+    inv_mass, inv_inertia, reach, load: float64[n]; flags: int64[n]; gravity: float64[2]
     (m/s^2); dt: s; alpha: local damping fraction in [0, 1).  Fixed blocks keep their
     prescribed velocity; HOLD_X / HOLD_Y blocks (rollers) keep that velocity component.
+    An unbalanced moment counts as the force |M| / reach, so a block that is balanced in
+    force but not in moment is not mistaken for one at rest.
     """
     worst = 0.0
     applied = 0.0
@@ -58,7 +60,7 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
         if f & _HOLD_Y:
             fy = 0.0
         if not (f & _DETACHED):
-            worst = max(worst, np.sqrt(fx * fx + fy * fy))
+            worst = max(worst, np.sqrt(fx * fx + fy * fy), abs(m) / reach[i])
             applied += load[i] + mass[i] * np.sqrt(gravity[0] ** 2 + gravity[1] ** 2) + np.sqrt(
                 ext_force[i, 0] ** 2 + ext_force[i, 1] ** 2)
             n_free += 1

@@ -484,9 +484,11 @@ class Model:
                 grad, datum = np.zeros(3), 0.0
                 if field_.shape != (3,) or not np.isfinite(field_).all():
                     raise BlockdemError(f"boundary stress must be (sxx, syy, sxy), got {stress!r}")
-            force, moment = traction_loads(b.vert_world, b.pos, edges, field_, grad, datum, b.n)
+            force, moment, dipole = traction_loads(b.vert_world, b.pos, edges, field_, grad,
+                                                   datum, b.n)
             b.ext_force += force
             b.ext_moment += moment
+            b.ext_dipole += dipole
         else:
             raise BlockdemError(f"boundary kind {kind!r} is not 'fixed', 'roller' or 'traction'")
         return ids
@@ -525,6 +527,7 @@ class Model:
             getattr(b, name)[ids] = 0.0
         b.vel[ids] = 0.0
         b.ext_force[ids] = 0.0
+        b.ext_dipole[ids] = 0.0
         gone = np.zeros(b.n, dtype=bool)
         gone[ids] = True
         c.select(~(gone[c.a] | gone[c.b]))
@@ -568,7 +571,7 @@ class Model:
         # 5. integrate motion
         worst, applied = integrate(b.pos, b.vel, b.angle, b.omega, b.force, b.moment,
                                    b.ext_force, b.ext_moment, b.mass, b.inv_mass, b.inv_inertia,
-                                   b.flags, self._load, self.gravity, dt, alpha)
+                                   b.reach, b.flags, self._load, self.gravity, dt, alpha)
         place_vertices(b.pos, b.angle, b.vert_local, b.core_local, b.vert_start, b.vert_world,
                        b.core_world)
         self.time += dt
@@ -723,12 +726,12 @@ class Model:
     @property
     def stress(self):
         """float64[N, 3] (Pa): average stress (sxx, syy, sxy) of each block from its
-        contact forces, tension positive (stress.block_stress)."""
+        contact forces and boundary loads, tension positive (stress.block_stress)."""
         b, c = self._blocks, self._contacts
         out = np.zeros((b.n, 3))
         if c.n and len(self._force_c) == c.n:
             block_stress(c.a, c.b, c.point, self._force_c, b.pos, b.area, out)
-        return out
+        return out + b.ext_dipole / b.area[:, None]
 
     @property
     def energy(self):

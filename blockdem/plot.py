@@ -33,9 +33,9 @@ PLAIN_GREY = "0.88"
 QUANTITIES = {
     "displacement": ("displacement", "m", ("", "m", "µ")),
     "velocity": ("speed", "m/s", ("", "m", "µ")),
-    "stress": ("mean stress (tension +)", "Pa", ("G", "M", "k", "")),
-    "s1": ("max principal stress s1 (tension +)", "Pa", ("G", "M", "k", "")),
-    "s2": ("min principal stress s2 (tension +)", "Pa", ("G", "M", "k", "")),
+    "stress": ("mean stress, tension +", "Pa", ("G", "M", "k", "")),
+    "s1": ("max principal stress s1, tension +", "Pa", ("G", "M", "k", "")),
+    "s2": ("min principal stress s2, tension +", "Pa", ("G", "M", "k", "")),
 }
 _PREFIX = {"G": 1e9, "M": 1e6, "k": 1e3, "": 1.0, "m": 1e-3, "µ": 1e-6}
 
@@ -55,6 +55,7 @@ def plot(model, ax=None, color="displacement", forces=False, displacement=False,
     displacement: arrows of block displacement at the centroids of the free blocks,
         magnified `scale` times (default: the largest arrow is ARROW_FRACTION of the
         median block size); the legend gives the factor and the largest value.
+        Arrows under 0.5 % of the largest (less than a pixel) are left out.
     joints: mark contacts that slipped (red x) or opened (blue o) since the flags were
         last cleared (each Model.solve clears them), with their counts in the legend.
     title: None for "<quantity>, step n, t = ... s"; "" for none.
@@ -186,10 +187,12 @@ def _draw_displacements(model, ax, free, scale):
         scale = ARROW_FRACTION * float(np.median(np.sqrt(area))) / dmax
     elif not (np.isfinite(scale) and scale > 0):
         raise BlockdemError(f"plot: scale = {scale!r} must be a magnification > 0")
-    x = np.asarray(model.position)[free]
+    # arrows under 0.5 % of the largest would draw as specks of outline, not arrows
+    seen = length >= 0.005 * dmax
+    x, d = np.asarray(model.position)[free][seen], d[seen]
     ax.quiver(x[:, 0], x[:, 1], d[:, 0], d[:, 1], angles="xy", scale_units="xy",
               scale=1.0 / scale, color="darkorange", edgecolor="k", linewidth=0.4,
-              width=0.004, label="displacement", zorder=3.5)
+              width=0.004, minlength=0.0, label="displacement", zorder=3.5)
     factor, unit = _prefixed(dmax, "m", ("", "m", "µ"))
     return [Line2D([], [], linestyle="none", marker=r"$\rightarrow$", markersize=12,
                    color="darkorange",

@@ -49,6 +49,8 @@ class Blocks:
     angle: float64[n] (rad)              omega: float64[n] (rad/s)
     force: float64[n, 2] (N)             moment: float64[n] (N m) summed contact loads
     ext_force: float64[n, 2] (N)         ext_moment: float64[n] (N m) boundary loads
+    ext_dipole: float64[n, 3] (N m) sum of r (outer) f of the boundary loads (xx, yy, xy),
+        their share of the block stress
     mass, inertia: float64[n] (kg, kg m^2) per metre of thickness
     inv_mass, inv_inertia: float64[n], zero for fixed or removed blocks
     radius: float64[n] (m) corner rounding (disc radius for discs)
@@ -64,7 +66,7 @@ class Blocks:
     convex: bool[m] which vertices are convex corners
     """
 
-    ARRAYS2 = ("pos", "vel", "force", "ext_force", "pos0", "bbox")
+    ARRAYS2 = ("pos", "vel", "force", "ext_force", "ext_dipole", "pos0", "bbox")
 
     def __init__(self):
         self.n = 0
@@ -76,6 +78,7 @@ class Blocks:
         self.moment = np.zeros(0)
         self.ext_force = np.zeros((0, 2))
         self.ext_moment = np.zeros(0)
+        self.ext_dipole = np.zeros((0, 3))
         self.mass = np.zeros(0)
         self.inertia = np.zeros(0)
         self.inv_mass = np.zeros(0)
@@ -214,7 +217,7 @@ def _append_block(rows, centroid, mass, inertia, area, r, joint, fixed, DISC, lo
                   convex, corner_length, perimeter, reach):
     flags = BlockFlag.FRESH | (BlockFlag.DISC if DISC else 0) | (BlockFlag.FIXED if fixed else 0)
     values = dict(pos=[centroid], vel=[[0.0, 0.0]], force=[[0.0, 0.0]], ext_force=[[0.0, 0.0]],
-                  pos0=[centroid], bbox=[[0.0, 0.0, 0.0, 0.0]], angle=0.0, omega=0.0,
+                  ext_dipole=[[0.0, 0.0, 0.0]], pos0=[centroid], bbox=[[0.0, 0.0, 0.0, 0.0]], angle=0.0, omega=0.0,
                   moment=0.0, ext_moment=0.0, mass=mass,
                   inertia=inertia, inv_mass=0.0 if fixed else 1.0 / mass,
                   inv_inertia=0.0 if fixed else 1.0 / inertia, radius=r, flags=int(flags),

@@ -36,6 +36,17 @@ def settle(model, ratio=1e-6):
     return model.displacement.copy()
 
 
+def load_in_stages(model, gravity, stages=20):
+    """Take gravity from its present value to `gravity` in stages that shrink towards
+    the target, solving after each, so the dynamic overshoot of a stage (a fraction of
+    its increment) stays far below the margins a test checks."""
+    start = model.gravity.copy()
+    change = np.asarray(gravity, dtype=float) - start
+    for s in np.linspace(0.0, 1.0, stages + 1)[1:]:
+        model.gravity = start + (1.0 - (1.0 - s) ** 2) * change
+        model.solve(ratio=1e-5, max_steps=20_000)
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)

@@ -127,6 +127,22 @@ def _nearest(cx, cy, sb, eb, b_disc, cw):
 
 
 @njit(cache=True)
+def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw):
+    """Whether corner i (centre c) against b's edge is the same touch as a corner of that
+    edge against an edge of a at i: nearly parallel edges crossed by less than the
+    rounding, where each corner projects inside the other's edge."""
+    for k in (edge, _next(edge, sb, eb)):
+        if not convex[k]:
+            continue
+        if np.sqrt((cw[k, 0] - cx) ** 2 + (cw[k, 1] - cy) ** 2) > reach:
+            continue
+        back_kind, back_feature = _nearest(cw[k, 0], cw[k, 1], sa, ea, a_disc, cw)
+        if back_kind == _CE and (back_feature == i or _next(back_feature, sa, ea) == i):
+            return True
+    return False
+
+
+@njit(cache=True)
 def _corner_contacts(ia, ib, vert_start, core_world, vert_world, convex, corner_length,
                      radius, flags, bbox, tol, slot, out_i, out_f):
     """Contacts of every convex corner of block ia against block ib, written from row
@@ -173,6 +189,9 @@ def _corner_contacts(ia, ib, vert_start, core_world, vert_world, convex, corner_
             gap = d - ra - rb
         if gap > tol:
             continue
+        if kind == _CE and _crossed(i, feature, cx, cy, ra + rb + tol, sa, ea, sb, eb, a_disc,
+                                    convex, cw) and ia > ib:
+            continue                           # the same touch, reported by the lower id
         if kind == _CC and convex[feature]:
             # b's corner sees this touch too: ask it the very same question, so that the
             # two sides agree (round-off cannot make both skip it or both keep it)

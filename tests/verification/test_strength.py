@@ -17,20 +17,9 @@ import numpy as np
 import pytest
 
 import blockdem as bd
-from ..conftest import block_on_base, settle
+from ..conftest import block_on_base, load_in_stages, settle
 
 G = 9.81
-
-
-def _load_in_stages(model, gravity):
-    """Take gravity from its present value to `gravity` in stages that shrink towards
-    the target, solving after each, so the dynamic overshoot of a stage (a fraction of
-    its increment) stays far below the margins tested."""
-    start = model.gravity.copy()
-    change = np.asarray(gravity, dtype=float) - start
-    for s in np.linspace(0.0, 1.0, 21)[1:]:
-        model.gravity = start + (1.0 - (1.0 - s) ** 2) * change
-        model.solve(ratio=1e-5, max_steps=20_000)
 
 
 def _shear_test(joint, load_fraction, width=4.0, height=0.1):
@@ -42,7 +31,7 @@ def _shear_test(joint, load_fraction, width=4.0, height=0.1):
     phi = math.radians(joint.friction)
     strength = joint.cohesion * width + weight * math.tan(phi)
     gx = load_fraction * strength / model.mass[block]
-    _load_in_stages(model, (gx, -G))
+    load_in_stages(model, (gx, -G))
     return model, block, strength
 
 
@@ -100,7 +89,7 @@ def _hanging(tension_over_weight):
 def test_tension_holds_below_limit_and_fails_above():
     holds, block = _hanging(1.1)
     holds.gravity = np.zeros(2)
-    _load_in_stages(holds, (0.0, -G))
+    load_in_stages(holds, (0.0, -G))
     held = holds.displacement[block, 1]
     holds.run(time=0.5)
     print(f"T w = 1.1 m g: sag {held:.2e} m, after 0.5 s undamped "
