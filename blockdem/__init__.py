@@ -9,7 +9,8 @@ from .errors import (BlockdemError, GeometryError, InstabilityError, MaterialErr
                      OverlapError, TimeStepError)
 from .generate import JointSet, box, circle, cut, horseshoe
 from .materials import Coulomb, Rock
-from .model import ContactTable, Model, SolveResult
+from .model import ContactTable, History, Model, SolveResult
+from .plot import plot, plot_history, save_figure
 from .state import ContactKind, ContactState
 
 __version__ = "0.1.0"
@@ -17,5 +18,6 @@ __version__ = "0.1.0"
 __all__ = [
     "BlockdemError", "GeometryError", "InstabilityError", "MaterialError", "OverlapError",
     "TimeStepError", "JointSet", "box", "circle", "cut", "horseshoe", "Coulomb", "Rock",
-    "ContactTable", "Model", "SolveResult", "ContactKind", "ContactState",
+    "ContactTable", "History", "Model", "SolveResult", "ContactKind", "ContactState", "plot",
+    "plot_history", "save_figure",
 ]

@@ -121,7 +121,7 @@ def write_vtu(model, path, disc_sides=DISC_SIDES):
         if len(segments):
             parts.append(contact[name] if name in contact else _blank(block[name], len(contacts)))
         cell_data[name] = parts
-    mesh = meshio.Mesh(points, cells, cell_data=cell_data)
+    mesh = meshio.Mesh(points, cells, cell_data=cell_data if cells else {})
     _atomic(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
     return path
 

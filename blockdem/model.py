@@ -733,6 +733,11 @@ class Model:
             block_stress(c.a, c.b, c.point, self._force_c, b.pos, b.area, out)
         return out + b.ext_dipole / b.area[:, None]
 
+    def write_vtu(self, path):
+        """Write the blocks and contacts to a VTU file ParaView opens (see io.write_vtu)."""
+        from .io import write_vtu  # io sits on top of model: imported when used
+        return write_vtu(self, path)
+
     @property
     def energy(self):
         """dict of energies (J per metre of thickness): kinetic, strain (elastic energy

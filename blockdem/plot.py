@@ -51,7 +51,8 @@ def plot(model, ax=None, color="displacement", forces=False, displacement=False,
         id), or None (plain grey).  Fixed blocks are grey and hatched either way.
     forces: draw contact force chains: one stroke a compressive contact, through the
         contact point along its normal (io.contact_segments), width proportional to
-        fn, MAX_FORCE_WIDTH pt for the largest.
+        fn: MAX_FORCE_WIDTH pt for the largest, or less where the blocks are drawn
+        smaller than 20 pt (many blocks), so the strokes do not black them out.
     displacement: arrows of block displacement at the centroids of the free blocks,
         magnified `scale` times (default: the largest arrow is ARROW_FRACTION of the
         median block size); the legend gives the factor and the largest value.
@@ -87,11 +88,15 @@ def plot(model, ax=None, color="displacement", forces=False, displacement=False,
         blocks.set_array(data)
         blocks.set_cmap(colormaps[cmap].with_extremes(bad=FIXED_GREY))
         low, high = (data.min(), data.max()) if shown.any() else (0.0, 1.0)
+        if isinstance(color, str) and color in ("displacement", "velocity"):
+            low = 0.0                                # magnitudes: the scale starts at rest
         if not high > low:
             low, high = low - 0.5 * max(abs(low), 1.0), high + 0.5 * max(abs(high), 1.0)
         blocks.set_clim(low, high)
-        ax.get_figure().colorbar(blocks, ax=ax, label=f"{name} ({unit})" if unit else name,
-                                 shrink=0.85, pad=0.02)
+        bar = ax.get_figure().colorbar(blocks, ax=ax, shrink=0.85, pad=0.02,
+                                       label=f"{name} ({unit})" if unit else name)
+        if hasattr(bar.formatter, "set_useOffset"):
+            bar.formatter.set_useOffset(False)       # "1e-9 + 6.03e-1" reads badly
     ax.add_collection(blocks, autolim=True)
     if fixed.any():
         ax.add_collection(PolyCollection([polys[k] for k in np.flatnonzero(fixed)],
@@ -102,7 +107,7 @@ def plot(model, ax=None, color="displacement", forces=False, displacement=False,
 
     contacts = model.contacts if (forces or joints) else None
     if forces:
-        legend += _draw_forces(model, ax, contacts)
+        legend += _draw_forces(model, ax, contacts, _block_points(model, ax, ids, points))
     if displacement:
         legend += _draw_displacements(model, ax, ids[~fixed], scale)
     if joints:
@@ -161,18 +166,30 @@ def _figsize(points):
     return (8.0, float(np.clip(6.4 * h / w, 2.5, 9.0)) + 1.4)
 
 
-def _draw_forces(model, ax, c):
+def _block_points(model, ax, ids, points):
+    """Median block size in points (1/72 in) as the axes will draw it."""
+    if not len(ids):
+        return np.inf
+    box = ax.get_window_extent()
+    w, h = np.ptp(points, axis=0) + 1e-300
+    metres_per_pixel = max(w / max(box.width, 1.0), h / max(box.height, 1.0))
+    size = float(np.median(np.sqrt(model._blocks.area[ids])))
+    return size / metres_per_pixel * 72.0 / ax.get_figure().dpi
+
+
+def _draw_forces(model, ax, c, block_pt):
     squeezed = np.flatnonzero(c.fn > 0.0)
     if not len(squeezed):
-        return [Line2D([], [], color="k", lw=MAX_FORCE_WIDTH, label="no compressive contact")]
+        return [Line2D([], [], linestyle="none", label="no compressive contact")]
     fn = c.fn[squeezed]
     fmax = fn.max()
     segments = contact_segments(model, c)[squeezed]
-    ax.add_collection(LineCollection(segments, linewidths=MAX_FORCE_WIDTH * fn / fmax,
+    widest = min(MAX_FORCE_WIDTH, 0.15 * block_pt)   # strokes stay thinner than the blocks
+    ax.add_collection(LineCollection(segments, linewidths=widest * fn / fmax,
                                      colors="k", capstyle="butt", label="forces", zorder=3),
                       autolim=False)
-    factor, unit = _prefixed(fmax, "N/m", ("M", "k", ""))
-    return [Line2D([], [], color="k", lw=MAX_FORCE_WIDTH,
+    factor, unit = _prefixed(fmax, "N", ("M", "k", ""))
+    return [Line2D([], [], color="k", lw=widest,
                    label=f"normal force, widest {fmax / factor:.3g} {unit}")]
 
 
