@@ -21,9 +21,12 @@ _REMOVED = int(BlockFlag.REMOVED)
 _HOLD_X = int(BlockFlag.HOLD_X)
 _HOLD_Y = int(BlockFlag.HOLD_Y)
 _DETACHED = int(BlockFlag.DETACHED)
+_HOLD_SPIN = int(BlockFlag.HOLD_SPIN)
 
 # Default time step as a fraction of the stable limit `stable_dt`.
 SAFETY_FACTOR = 0.5
+# Total contact length a block can carry, as a multiple of its perimeter.
+CONTACT_LENGTH_BOUND = 1.25
 
 
 @njit(cache=True)
@@ -36,7 +39,8 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
     pos, vel, force, ext_force: float64[n, 2]; angle, omega, moment, ext_moment, mass,
     inv_mass, inv_inertia, reach, load: float64[n]; flags: int64[n]; gravity: float64[2]
     (m/s^2); dt: s; alpha: local damping fraction in [0, 1).  Fixed blocks keep their
-    prescribed velocity; HOLD_X / HOLD_Y blocks (rollers) keep that velocity component.
+    prescribed velocity; HOLD_X / HOLD_Y blocks (rollers) keep that velocity component,
+    HOLD_SPIN blocks their spin.
     An unbalanced moment counts as the force |M| / reach, so a block that is balanced in
     force but not in moment is not mistaken for one at rest.
     """
@@ -59,6 +63,8 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
             fx = 0.0
         if f & _HOLD_Y:
             fy = 0.0
+        if f & _HOLD_SPIN:
+            m = 0.0
         if not (f & _DETACHED):
             worst = max(worst, np.sqrt(fx * fx + fy * fy), abs(m) / reach[i])
             applied += load[i] + mass[i] * np.sqrt(gravity[0] ** 2 + gravity[1] ** 2) + np.sqrt(
@@ -79,16 +85,44 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
     return worst, applied / n_free
 
 
-def stable_dt(mass, inertia, reach, perimeter, flags, stiffness):
-    """Stable limit of the central-difference step (s): 2 / omega_max, with omega_max^2
-    bounded per free block by (stiffness * perimeter) / m_eff, m_eff = min(m, I / R^2).
+def block_dt_limits(mass, inertia, reach, perimeter, stiffness):
+    """Stable limit of the central-difference step (s) of each block: 2 / omega_max with
 
-    A block cannot carry more contact length than its perimeter, so kn * perimeter
-    bounds the stiffness acting on it, and I / R^2 covers rotation about the centroid.
-    Returns inf when nothing can move.  stiffness: the largest of kn, ks (Pa/m).
+        omega_max^2 = 2 * stiffness * CONTACT_LENGTH_BOUND * perimeter * (1/m + R^2/I).
+
+    kn * perimeter bounds the springs on a block (CONTACT_LENGTH_BOUND allows for the
+    minimum length of corner contacts and for corners nested in reflex corners),
+    1/m + R^2/I is the most a unit force at distance R from the centroid can
+    accelerate that point (translation and rotation together), and the factor 2 covers
+    a neighbour of the same size moving the other way.  stiffness: the largest of kn,
+    ks (Pa/m).
     """
+    compliance = 1.0 / mass + reach ** 2 / inertia
+    return 2.0 / np.sqrt(2.0 * stiffness * CONTACT_LENGTH_BOUND * perimeter * compliance)
+
+
+def stable_dt(mass, inertia, reach, perimeter, flags, stiffness):
+    """Stable limit (s) of the whole assembly: the smallest limit of a free block,
+    inf when nothing can move."""
     free = (flags & (_FIXED | _REMOVED)) == 0
     if not free.any():
         return np.inf
-    m_eff = np.minimum(mass[free], inertia[free] / reach[free] ** 2)
-    return float(2.0 * np.sqrt(np.min(m_eff / (stiffness * perimeter[free]))))
+    return float(np.min(block_dt_limits(mass[free], inertia[free], reach[free], perimeter[free],
+                                        stiffness)))
+
+
+def mass_scaling(mass, inertia, reach, perimeter, flags, stiffness):
+    """Inertia factors (>= 1 per block) for static solutions and the step they allow (s).
+
+    A static answer does not depend on the masses, so blocks whose own stable step is
+    below the median are given more inertia (both m and I, by the same factor) until it
+    reaches the median: the step is then set by typical blocks, not by the slivers a
+    joint-set cut leaves along an excavation outline (UDEC's density scaling)."""
+    free = (flags & (_FIXED | _REMOVED)) == 0
+    factor = np.ones(len(mass))
+    if not free.any():
+        return factor, np.inf
+    limits = block_dt_limits(mass[free], inertia[free], reach[free], perimeter[free], stiffness)
+    target = float(np.median(limits))
+    factor[free] = np.maximum(1.0, (target / limits) ** 2)
+    return factor, target

@@ -19,7 +19,7 @@ from .contact.narrow import narrow_phase, place_vertices
 from .contact.persist import contact_keys, key_width, match_contacts
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
 from .geometry import as_polygon
-from .integrate import SAFETY_FACTOR, integrate, stable_dt
+from .integrate import SAFETY_FACTOR, integrate, mass_scaling, stable_dt
 from .laws import OPENING_TOLERANCE, coulomb, gather_forces
 from .materials import Coulomb, Rock, joint_table
 from .stress import block_stress
@@ -33,8 +33,12 @@ SKIN_FRACTION = 0.1
 TOUCH_FRACTION = 1e-10
 # A good state is kept every this many steps, to roll back to if a run goes unstable.
 CHECKPOINT_EVERY = 1000
-# Steps between checks for blocks that lost all contact and fall.
+# Area fraction of a block across an excavation outline that counts as straddling it.
+STRADDLE_FRACTION = 1e-3
+# Steps between checks for blocks that fall or slide away.
 DETACH_CHECK_EVERY = 100
+# Checks in a row with a growing speed that mark a moving block as sliding away.
+RUNAWAY_CHECKS = 5
 
 
 @dataclass(frozen=True)
@@ -45,7 +49,8 @@ class SolveResult:
     ratio_history: ratio after every step   max_displacement: m, largest block
                                             displacement during the stage
     moved: ids of blocks that moved more than the threshold during the stage
-    falling: ids of blocks that lost every contact and keep speeding up (key blocks)
+    falling: ids of blocks that fall (no contact, speeding up) or slide away (speeding
+             up check after check): the unstable key blocks
     slipped, opened: ids of contacts (rows of Model.contacts) that slipped or opened
                      during the stage
     """
@@ -169,6 +174,7 @@ class Model:
         self._good = None
         self._histories = {}
         self._insitu = None
+        self._relax = None          # [force, moment, total steps, steps left] of excavation
 
     # ---------------------------------------------------------------- building
     def add_block(self, vertices, rock=None, fixed=False, joint=None):
@@ -307,10 +313,13 @@ class Model:
         """Stable limit of the time step (s) for the current blocks and joints."""
         if self._dt_limit is None:
             b = self._blocks
-            table = joint_table(self.joints)
-            stiffness = float(np.max(table[:, :2]))
-            self._dt_limit = stable_dt(b.mass, b.inertia, b.reach, b.perimeter, b.flags, stiffness)
+            self._dt_limit = stable_dt(b.mass, b.inertia, b.reach, b.perimeter, b.flags,
+                                       self._stiffness())
         return self._dt_limit
+
+    def _stiffness(self):
+        """The largest joint stiffness (Pa/m), which bounds the stable step."""
+        return float(np.max(joint_table(self.joints)[:, :2]))
 
     @property
     def dt(self):
@@ -366,59 +375,83 @@ class Model:
         finally:
             self.viscous = old_viscous
 
-    def solve(self, ratio=1e-5, max_steps=200_000, damping=0.8, moved=None):
+    def solve(self, ratio=1e-5, max_steps=200_000, damping=0.8, moved=None, scaling=True):
         """Cycle to static equilibrium with local damping until the ratio of the largest
         unbalanced force to the mean applied force falls below `ratio`, or `max_steps`
         is reached (then a warning says so and the result reports it).
 
-        Blocks that lose every contact and keep speeding up are reported as falling and
-        left out of the ratio, so the rest of the model can still reach equilibrium.
+        Blocks that run away, losing every contact and speeding up, or moving more than
+        `moved` and speeding up check after check (RUNAWAY_CHECKS x DETACH_CHECK_EVERY
+        steps), are reported as falling and left out of the ratio, so that the rest of
+        the model can still reach equilibrium.
         `moved` (m) is the displacement that counts a block as moved in the report;
-        default 1 % of the median block size.  Returns a SolveResult, the stage report.
+        default 1 % of the median block size.  `scaling` gives blocks smaller than the
+        median extra inertia (integrate.mass_scaling), so the step is set by typical
+        blocks: the equilibrium reached is the same, the path to it is not physical
+        (use run() for dynamics).  Returns a SolveResult, the stage report.
         """
         if not (math.isfinite(ratio) and ratio > 0):
             raise BlockdemError(f"solve(ratio={ratio!r}) needs a ratio > 0")
         alpha = _fraction("damping", damping)
-        dt = self.dt
-        self._keep_good()
         b = self._blocks
+        dt = self.dt
+        inv_mass, inv_inertia = b.inv_mass, b.inv_inertia
+        if scaling and self._user_dt is None:
+            factor, target = mass_scaling(b.mass, b.inertia, b.reach, b.perimeter, b.flags,
+                                          self._stiffness())
+            dt = SAFETY_FACTOR * target
+            inv_mass, inv_inertia = b.inv_mass / factor, b.inv_inertia / factor
+        self._keep_good()
         start = b.pos.copy()
         self._contacts.state &= ~int(ContactState.SLIPPED | ContactState.OPENED)
         history = np.empty(max_steps)
-        speed = None
+        watch = None
+        moved = self._moved_threshold() if moved is None else moved
         steps = 0
         converged = False
         while steps < max_steps and not converged:
-            self._cycle(dt, alpha)
+            self._cycle(dt, alpha, inv_mass, inv_inertia)
             history[steps] = self._ratio
             steps += 1
-            converged = self._ratio < ratio
+            converged = self._ratio < ratio and self._relax is None
             if steps % DETACH_CHECK_EVERY == 0:
-                speed = self._mark_detached(speed)
+                watch = self._mark_detached(watch, start, moved)
         result = self._report(converged, steps, ratio, history[:steps], start, moved)
         if not converged:
             warnings.warn(f"Model.solve: {result}", RuntimeWarning, stacklevel=2)
         return result
 
-    def _mark_detached(self, last_speed):
-        """Flag free blocks with no loaded contact whose speed grew since the last check
-        (they fall); clear the flag of blocks that carry load again."""
+    def _mark_detached(self, watch, start, moved):
+        """Flag blocks that run away: free blocks with no loaded contact whose speed grew
+        since the last check (falling), or whose speed grew at RUNAWAY_CHECKS checks in
+        a row after moving more than `moved` (sliding away, accelerating under the
+        damped unbalanced force).  They leave the ratio; the flag clears when a block
+        slows down again (it landed).  watch: (last speed, rises in a row) or None."""
         b = self._blocks
         speed = np.hypot(b.vel[:, 0], b.vel[:, 1])
+        if watch is None or len(watch[0]) != len(speed):
+            return speed, np.zeros(len(speed), dtype=np.int64)
+        last, rises = watch
         free = (b.flags & int(BlockFlag.FIXED | BlockFlag.REMOVED)) == 0
-        loose = free & (self._load == 0.0)
-        if last_speed is not None and len(last_speed) == len(speed):
-            falling = loose & (speed > last_speed)
-            b.flags[falling] |= int(BlockFlag.DETACHED)
-        b.flags[~loose] &= ~int(BlockFlag.DETACHED)
-        return speed
+        rising = free & (speed > last)
+        rises = np.where(rising, rises + 1, 0)
+        loose = self._load == 0.0
+        travelled = np.hypot(*(b.pos - start).T) > moved
+        away = rising & (loose | ((rises >= RUNAWAY_CHECKS) & travelled))
+        b.flags[away] |= int(BlockFlag.DETACHED)
+        b.flags[free & ~rising & ~loose] &= ~int(BlockFlag.DETACHED)
+        return speed, rises
+
+    def _moved_threshold(self):
+        """1 % of the median size of the live blocks (m)."""
+        b = self._blocks
+        live = (b.flags & int(BlockFlag.REMOVED)) == 0
+        return 0.01 * float(np.median(np.sqrt(b.area[live]))) if live.any() else 0.0
 
     def _report(self, converged, steps, target, history, start, moved):
         b, c = self._blocks, self._contacts
         live = (b.flags & int(BlockFlag.REMOVED)) == 0
         travel = np.where(live, np.hypot(*(b.pos - start).T), 0.0)
-        if moved is None:
-            moved = 0.01 * float(np.median(np.sqrt(b.area[live]))) if live.any() else 0.0
         return SolveResult(
             converged=converged, steps=steps, ratio=self._ratio, target=target,
             ratio_history=history.copy(), max_displacement=float(travel.max(initial=0.0)),
@@ -458,7 +491,8 @@ class Model:
         """Condition on one side ('left', 'right', 'bottom', 'top') of the assembly:
 
         'fixed'    the blocks on that side are fixed (moving with `velocity`, m/s);
-        'roller'   they slide along the side: the normal velocity is held at zero;
+        'roller'   they slide along the side: the normal velocity and the spin are held
+                   at zero;
         'traction' a stress (sxx, syy, sxy) in Pa, tension positive, acts on their outer
                    edges; stress=None takes the field set by insitu(), gradient included.
         Returns the ids of the blocks on that side."""
@@ -471,9 +505,12 @@ class Model:
         if kind == "fixed":
             self.fix(ids, velocity=velocity)
         elif kind == "roller":
+            # a rigid block on rollers neither moves across the side nor turns: the
+            # reaction of a real roller is spread along the edge and resists turning
             hold = BlockFlag.HOLD_X if side in ("left", "right") else BlockFlag.HOLD_Y
-            b.flags[ids] |= int(hold)
+            b.flags[ids] |= int(hold | BlockFlag.HOLD_SPIN)
             b.vel[ids, 0 if hold == BlockFlag.HOLD_X else 1] = 0.0
+            b.omega[ids] = 0.0
         elif kind == "traction":
             if stress is None:
                 if self._insitu is None:
@@ -493,11 +530,16 @@ class Model:
             raise BlockdemError(f"boundary kind {kind!r} is not 'fixed', 'roller' or 'traction'")
         return ids
 
-    def excavate(self, shape, fraction=0.5):
+    def excavate(self, shape, fraction=0.5, relax=0):
         """Remove the blocks inside `shape` (a shapely polygon or vertex list): those with
         more than `fraction` of their area inside.  Warns when nothing is removed, and
         when blocks straddle the outline (cut it into the blocks first: bd.cut(...,
-        outlines=[shape])).  Returns the removed ids; their ids stay reserved."""
+        outlines=[shape])).  Returns the removed ids; their ids stay reserved.
+
+        relax: steps over which the forces the removed blocks exerted on the rest fade
+        linearly to zero (stress relaxation), instead of vanishing at once: a sudden
+        removal sends a stress wave that can kick small blocks loose, which a real,
+        advancing excavation does not.  The next solve() runs at least that long."""
         region = shape if isinstance(shape, shapely.Geometry) else shapely.Polygon(shape)
         outlines = self._outlines()
         ids = np.array(list(outlines.keys()), dtype=np.int64)
@@ -506,7 +548,8 @@ class Model:
             warnings.warn("excavate: the model has no blocks", RuntimeWarning, stacklevel=2)
             return ids
         inside = shapely.area(shapely.intersection(polys, region)) / shapely.area(polys)
-        straddle = ids[(inside > 1e-6) & (inside < 1.0 - 1e-6)]
+        # a block that settled by micrometres is not straddling: 0.1 % of its area is
+        straddle = ids[(inside > STRADDLE_FRACTION) & (inside < 1.0 - STRADDLE_FRACTION)]
         if len(straddle):
             warnings.warn(f"excavate: {len(straddle)} blocks straddle the outline (e.g. block "
                           f"{straddle[0]}); cut the outline into the blocks first",
@@ -514,8 +557,26 @@ class Model:
         gone = ids[inside > fraction]
         if not len(gone):
             warnings.warn("excavate: the region removes no block", RuntimeWarning, stacklevel=2)
+        if relax and len(gone):
+            self._start_relaxation(gone, int(relax))
         self.remove(gone)
         return gone
+
+    def _start_relaxation(self, gone, steps):
+        """Keep the loads the blocks about to go put on the others, to fade them out."""
+        b, c = self._blocks, self._contacts
+        leaving = np.zeros(b.n, dtype=bool)
+        leaving[gone] = True
+        force = np.zeros((b.n, 2))
+        moment = np.zeros(b.n)
+        if len(self._force_c) == c.n:
+            for side, other, sign in ((c.a, c.b, 1.0), (c.b, c.a, -1.0)):
+                k = np.flatnonzero(leaving[other] & ~leaving[side])
+                f = sign * self._force_c[k]
+                r = c.point[k] - b.pos[side[k]]
+                np.add.at(force, side[k], f)
+                np.add.at(moment, side[k], r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0])
+        self._relax = [force, moment, steps, steps]
 
     def remove(self, ids_or_mask):
         """Take blocks out of the model (their ids stay reserved and become stale)."""
@@ -553,9 +614,12 @@ class Model:
     def _keep_good(self):
         self._good = (self._blocks.snapshot(), self._contacts.snapshot(), self.time, self.step)
 
-    def _cycle(self, dt, alpha):
-        """One step of the distinct element cycle."""
+    def _cycle(self, dt, alpha, inv_mass=None, inv_inertia=None):
+        """One step of the distinct element cycle; inv_mass, inv_inertia replace the
+        blocks' own for a mass-scaled static solve."""
         b, table = self._blocks, self._table()
+        if inv_mass is None:
+            inv_mass, inv_inertia = b.inv_mass, b.inv_inertia
         # 1. broad phase, when some block may have closed the skin since the last one
         if self._broad_stale or self._travel() > 0.375 * self._skin:
             self._broad_phase()
@@ -569,8 +633,9 @@ class Model:
         # 4. sum forces onto blocks
         gather_forces(c.a, c.b, c.point, self._force_c, b.pos, b.force, b.moment, self._load)
         # 5. integrate motion
+        ext_force, ext_moment = self._external_loads()
         worst, applied = integrate(b.pos, b.vel, b.angle, b.omega, b.force, b.moment,
-                                   b.ext_force, b.ext_moment, b.mass, b.inv_mass, b.inv_inertia,
+                                   ext_force, ext_moment, b.mass, inv_mass, inv_inertia,
                                    b.reach, b.flags, self._load, self.gravity, dt, alpha)
         place_vertices(b.pos, b.angle, b.vert_local, b.core_local, b.vert_start, b.vert_world,
                        b.core_world)
@@ -589,6 +654,18 @@ class Model:
 
     def _table(self):
         return joint_table(self.joints)
+
+    def _external_loads(self):
+        """Boundary loads, plus the fading loads of an excavation being relaxed."""
+        b = self._blocks
+        if self._relax is None:
+            return b.ext_force, b.ext_moment
+        force, moment, total, left = self._relax
+        share = left / total
+        self._relax[3] -= 1
+        if self._relax[3] <= 0:
+            self._relax = None
+        return b.ext_force + share * force, b.ext_moment + share * moment
 
     def _travel(self):
         b = self._blocks
@@ -614,14 +691,15 @@ class Model:
         ints, floats = narrow_phase(self._pairs, b.vert_start, b.core_world, b.vert_world,
                                     b.convex, b.corner_length, b.radius, b.flags, b.bbox, tol)
         new = Contacts(len(ints))
-        new.a, new.b, new.corner, new.feature, new.kind = (ints[:, k].copy() for k in range(5))
+        new.a, new.b, new.corner, new.feature, new.kind, new.sub = (ints[:, k].copy()
+                                                                    for k in range(6))
         new.normal, new.point = floats[:, 0:2].copy(), floats[:, 2:4].copy()
         new.gap, new.length = floats[:, 4].copy(), floats[:, 5].copy()
         new.material = np.maximum(b.joint[new.a], b.joint[new.b])
         width = key_width(b.vert_start)
         source = match_contacts(
-            contact_keys(old.a, old.b, old.corner, b.vert_start, b.n, width), old.point,
-            contact_keys(new.a, new.b, new.corner, b.vert_start, b.n, width), new.point,
+            contact_keys(old.a, old.b, old.corner, old.sub, b.vert_start, b.n, width), old.point,
+            contact_keys(new.a, new.b, new.corner, new.sub, b.vert_start, b.n, width), new.point,
             width, b.radius[new.a] + b.radius[new.b] + tol)
         kept = source >= 0
         for name in ("un0", "us", "fn", "fs", "state"):

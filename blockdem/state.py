@@ -25,7 +25,8 @@ class BlockFlag(enum.IntFlag):
     FRESH = 8      # added since the last cycle: its first contacts take the joint's bond
     HOLD_X = 16    # roller: x velocity held at its prescribed value
     HOLD_Y = 32    # roller: y velocity held at its prescribed value
-    DETACHED = 64  # no closed contact and speeding up: falling, left out of the ratio
+    DETACHED = 64  # falling or sliding away (speeding up): left out of the static ratio
+    HOLD_SPIN = 128  # roller: no rotation, so the boundary edge stays on its line
 
 
 class ContactKind(enum.IntEnum):
@@ -134,6 +135,7 @@ class Contacts:
     a, b: int64[n] block ids           corner: int64[n] vertex row of a's corner
     feature: int64[n] vertex row of b's edge start (corner-edge) or corner (corner-corner)
     kind: int64[n] ContactKind         material: int64[n] joint material row
+    sub: int64[n] 0, or 1 for a corner's second edge in a reflex corner of b
     normal, point: float64[n, 2]       unit normal (b -> a), contact point (m)
     gap, length: float64[n] (m)        separation (negative = overlap), contact length
     un0: float64[n] (m)                normal displacement added to the overlap: in situ
@@ -144,9 +146,9 @@ class Contacts:
     """
 
     FIELDS2 = ("normal", "point")
-    FIELDS1 = ("a", "b", "corner", "feature", "kind", "material", "gap", "length", "un0",
-               "us", "fn", "fs", "state")
-    INTS = ("a", "b", "corner", "feature", "kind", "material", "state")
+    FIELDS1 = ("a", "b", "corner", "feature", "kind", "sub", "material", "gap", "length",
+               "un0", "us", "fn", "fs", "state")
+    INTS = ("a", "b", "corner", "feature", "kind", "sub", "material", "state")
 
     def __init__(self, n=0):
         self.n = n

@@ -146,13 +146,15 @@ def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw):
 def _corner_contacts(ia, ib, vert_start, core_world, vert_world, convex, corner_length,
                      radius, flags, bbox, tol, slot, out_i, out_f):
     """Contacts of every convex corner of block ia against block ib, written from row
-    `slot` of out_i (a, b, corner, feature, kind) and out_f (nx, ny, px, py, gap,
-    length).  Returns the next free row."""
+    `slot` of out_i (a, b, corner, feature, kind, sub) and out_f (nx, ny, px, py, gap,
+    length).  Returns the next free row.
+
+    A corner nested in a reflex corner of b touches both of its edges: the second edge
+    is a second contact (sub = 1), so each edge carries its own share of length."""
     sa, ea = vert_start[ia], vert_start[ia + 1]
     sb, eb = vert_start[ib], vert_start[ib + 1]
-    a_disc = (flags[ia] & _DISC) != 0
     b_disc = (flags[ib] & _DISC) != 0
-    ra, rb = radius[ia], radius[ib]
+    ra = radius[ia]
     cw = core_world
     for i in range(sa, ea):
         if not convex[i]:
@@ -162,85 +164,110 @@ def _corner_contacts(ia, ib, vert_start, core_world, vert_world, convex, corner_
                 or cy - ra > bbox[ib, 3]):
             continue
         kind, feature = _nearest(cx, cy, sb, eb, b_disc, cw)
+        slot = _touch(ia, ib, i, kind, feature, 0, vert_start, cw, vert_world, convex,
+                      corner_length, radius, flags, tol, slot, out_i, out_f)
         if kind == _CE:
-            k = _next(feature, sb, eb)
-            ex = cw[k, 0] - cw[feature, 0]
-            ey = cw[k, 1] - cw[feature, 1]
-            le = np.sqrt(ex * ex + ey * ey)
-            nx, ny = ey / le, -ex / le
-            gap = (cx - cw[feature, 0]) * nx + (cy - cw[feature, 1]) * ny - ra - rb
-        else:
-            dx = cx - cw[feature, 0]
-            dy = cy - cw[feature, 1]
-            d = np.sqrt(dx * dx + dy * dy)
-            inside = False
-            if not b_disc:
-                kp = _prev(feature, sb, eb)
-                kn = _next(feature, sb, eb)
-                s1 = _side(cx, cy, cw[kp, 0], cw[kp, 1], cw[feature, 0], cw[feature, 1])
-                s2 = _side(cx, cy, cw[feature, 0], cw[feature, 1], cw[kn, 0], cw[kn, 1])
-                inside = max(s1, s2) < 0.0 if convex[feature] else min(s1, s2) < 0.0
-            if d > 1e-300:
-                nx, ny = dx / d, dy / d
-            else:
-                nx, ny = 1.0, 0.0
-            if inside:
-                nx, ny, d = -nx, -ny, -d
-            gap = d - ra - rb
-        if gap > tol:
-            continue
-        if kind == _CE and _crossed(i, feature, cx, cy, ra + rb + tol, sa, ea, sb, eb, a_disc,
-                                    convex, cw) and ia > ib:
-            continue                           # the same touch, reported by the lower id
-        if kind == _CC and convex[feature]:
-            # b's corner sees this touch too: ask it the very same question, so that the
-            # two sides agree (round-off cannot make both skip it or both keep it)
-            back_kind, back_feature = _nearest(cw[feature, 0], cw[feature, 1], sa, ea, a_disc, cw)
-            if back_kind == _CE:
-                continue                       # b reports it, corner against a's edge
-            if back_feature == i and ia > ib:
-                continue                       # mutual corner-corner: the lower id keeps it
-        # contact length: half the overlap of each edge at this corner with b's edge(s)
-        length = 0.0
-        if not (a_disc or b_disc):
-            ip = _prev(i, sa, ea)
-            inx = _next(i, sa, ea)
-            if kind == _CE:
-                f0, f1 = feature, _next(feature, sb, eb)
-                length = 0.5 * (_shared_length(vert_world, ip, i, f0, f1)
-                                + _shared_length(vert_world, i, inx, f0, f1))
-            else:
-                kp = _prev(feature, sb, eb)
-                kn = _next(feature, sb, eb)
-                length = 0.5 * (
-                    max(_shared_length(vert_world, ip, i, kp, feature),
-                        _shared_length(vert_world, ip, i, feature, kn))
-                    + max(_shared_length(vert_world, i, inx, kp, feature),
-                          _shared_length(vert_world, i, inx, feature, kn)))
-            length = max(length, corner_length[i])
-        elif a_disc:
-            length = corner_length[i]
-        else:
-            length = min(corner_length[i], corner_length[sb])
-        out_i[slot, 0] = ia
-        out_i[slot, 1] = ib
-        out_i[slot, 2] = i
-        out_i[slot, 3] = feature
-        out_i[slot, 4] = kind
-        out_f[slot, 0] = nx
-        out_f[slot, 1] = ny
-        # the point lies midway across the gap, at the corner's sharp vertex along the
-        # surface: the two ends of a shared edge then sit at the edge's true ends, so a
-        # uniform traction gives no spurious moment whatever the rounding of each block
-        px = cx - nx * (ra + 0.5 * gap)
-        py = cy - ny * (ra + 0.5 * gap)
-        along = (vert_world[i, 0] - px) * -ny + (vert_world[i, 1] - py) * nx
-        out_f[slot, 2] = px - ny * along
-        out_f[slot, 3] = py + nx * along
-        out_f[slot, 4] = gap
-        out_f[slot, 5] = length
-        slot += 1
+            for second in (_prev(feature, sb, eb), _next(feature, sb, eb)):
+                reflex = feature if second != _next(feature, sb, eb) else second
+                if convex[reflex] or second == feature:
+                    continue
+                k = _next(second, sb, eb)
+                if _interior(_param(cx, cy, cw[second, 0], cw[second, 1], cw[k, 0], cw[k, 1])):
+                    slot = _touch(ia, ib, i, _CE, second, 1, vert_start, cw, vert_world, convex,
+                                  corner_length, radius, flags, tol, slot, out_i, out_f)
     return slot
+
+
+@njit(cache=True)
+def _touch(ia, ib, i, kind, feature, sub, vert_start, cw, vert_world, convex, corner_length,
+           radius, flags, tol, slot, out_i, out_f):
+    """Write the contact of corner i of ia against `feature` of ib if it is within `tol`
+    and this side reports it; returns the next free row."""
+    sa, ea = vert_start[ia], vert_start[ia + 1]
+    sb, eb = vert_start[ib], vert_start[ib + 1]
+    a_disc = (flags[ia] & _DISC) != 0
+    b_disc = (flags[ib] & _DISC) != 0
+    ra, rb = radius[ia], radius[ib]
+    cx, cy = cw[i, 0], cw[i, 1]
+    if kind == _CE:
+        k = _next(feature, sb, eb)
+        ex = cw[k, 0] - cw[feature, 0]
+        ey = cw[k, 1] - cw[feature, 1]
+        le = np.sqrt(ex * ex + ey * ey)
+        nx, ny = ey / le, -ex / le
+        gap = (cx - cw[feature, 0]) * nx + (cy - cw[feature, 1]) * ny - ra - rb
+    else:
+        dx = cx - cw[feature, 0]
+        dy = cy - cw[feature, 1]
+        d = np.sqrt(dx * dx + dy * dy)
+        inside = False
+        if not b_disc:
+            kp = _prev(feature, sb, eb)
+            kn = _next(feature, sb, eb)
+            s1 = _side(cx, cy, cw[kp, 0], cw[kp, 1], cw[feature, 0], cw[feature, 1])
+            s2 = _side(cx, cy, cw[feature, 0], cw[feature, 1], cw[kn, 0], cw[kn, 1])
+            inside = max(s1, s2) < 0.0 if convex[feature] else min(s1, s2) < 0.0
+        if d > 1e-300:
+            nx, ny = dx / d, dy / d
+        else:
+            nx, ny = 1.0, 0.0
+        if inside:
+            nx, ny, d = -nx, -ny, -d
+        gap = d - ra - rb
+    if gap > tol:
+        return slot
+    if kind == _CE and _crossed(i, feature, cx, cy, ra + rb + tol, sa, ea, sb, eb, a_disc,
+                                convex, cw) and ia > ib:
+        return slot                            # the same touch, reported by the lower id
+    if kind == _CC and convex[feature]:
+        # b's corner sees this touch too: ask it the very same question, so that the
+        # two sides agree (round-off cannot make both skip it or both keep it)
+        back_kind, back_feature = _nearest(cw[feature, 0], cw[feature, 1], sa, ea, a_disc, cw)
+        if back_kind == _CE:
+            return slot                        # b reports it, corner against a's edge
+        if back_feature == i and ia > ib:
+            return slot                        # mutual corner-corner: the lower id keeps it
+    # contact length: half the overlap of each edge at this corner with b's edge(s)
+    length = 0.0
+    if not (a_disc or b_disc):
+        ip = _prev(i, sa, ea)
+        inx = _next(i, sa, ea)
+        if kind == _CE:
+            f0, f1 = feature, _next(feature, sb, eb)
+            length = 0.5 * (_shared_length(vert_world, ip, i, f0, f1)
+                            + _shared_length(vert_world, i, inx, f0, f1))
+        else:
+            kp = _prev(feature, sb, eb)
+            kn = _next(feature, sb, eb)
+            length = 0.5 * (
+                max(_shared_length(vert_world, ip, i, kp, feature),
+                    _shared_length(vert_world, ip, i, feature, kn))
+                + max(_shared_length(vert_world, i, inx, kp, feature),
+                      _shared_length(vert_world, i, inx, feature, kn)))
+        length = max(length, corner_length[i])
+    elif a_disc:
+        length = corner_length[i]
+    else:
+        length = min(corner_length[i], corner_length[sb])
+    out_i[slot, 0] = ia
+    out_i[slot, 1] = ib
+    out_i[slot, 2] = i
+    out_i[slot, 3] = feature
+    out_i[slot, 4] = kind
+    out_i[slot, 5] = sub
+    out_f[slot, 0] = nx
+    out_f[slot, 1] = ny
+    # the point lies midway across the gap, at the corner's sharp vertex along the
+    # surface: the two ends of a shared edge then sit at the edge's true ends, so a
+    # uniform traction gives no spurious moment whatever the rounding of each block
+    px = cx - nx * (ra + 0.5 * gap)
+    py = cy - ny * (ra + 0.5 * gap)
+    along = (vert_world[i, 0] - px) * -ny + (vert_world[i, 1] - py) * nx
+    out_f[slot, 2] = px - ny * along
+    out_f[slot, 3] = py + nx * along
+    out_f[slot, 4] = gap
+    out_f[slot, 5] = length
+    return slot + 1
 
 
 @njit(cache=True)
@@ -249,14 +276,14 @@ def narrow_phase(pairs, vert_start, core_world, vert_world, convex, corner_lengt
     """All contacts with gap below `tol` (m) between the candidate pairs.
 
     pairs: int64[p, 2] block ids; vertex arrays as in state.Blocks.
-    Returns (ints int64[c, 5]: a, b, corner, feature, kind;
+    Returns (ints int64[c, 6]: a, b, corner, feature, kind, sub;
              floats float64[c, 6]: normal x, y, point x, y, gap, length).
     """
     n_slots = 0
     for p in range(len(pairs)):
         i, j = pairs[p, 0], pairs[p, 1]
-        n_slots += vert_start[i + 1] - vert_start[i] + vert_start[j + 1] - vert_start[j]
-    out_i = np.empty((n_slots, 5), dtype=np.int64)
+        n_slots += 2 * (vert_start[i + 1] - vert_start[i] + vert_start[j + 1] - vert_start[j])
+    out_i = np.empty((n_slots, 6), dtype=np.int64)
     out_f = np.empty((n_slots, 6))
     slot = 0
     for p in range(len(pairs)):

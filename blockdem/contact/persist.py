@@ -12,24 +12,25 @@ from numba import njit
 
 
 def key_width(vert_start):
-    """Room in a key for the local corner numbers of both blocks of a pair."""
+    """Room in a key for the local corner numbers of both blocks of a pair, twice (a
+    corner's second edge in a reflex corner)."""
     most = int(np.max(np.diff(vert_start))) if len(vert_start) > 1 else 1
-    return 2 * (1 << max(most - 1, 0).bit_length())
+    return 4 * (1 << max(most - 1, 0).bit_length())
 
 
 @njit(cache=True)
-def contact_keys(a, b, corner, vert_start, n_blocks, width):
+def contact_keys(a, b, corner, sub, vert_start, n_blocks, width):
     """int64 key per contact: (pair) * width + corner number within the pair.
 
-    a, b, corner: int64[c]; vert_start: int64[n+1]; width from key_width."""
+    a, b, corner, sub: int64[c]; vert_start: int64[n+1]; width from key_width."""
     keys = np.empty(len(a), dtype=np.int64)
-    half = width // 2
+    quarter = width // 4
     for c in range(len(a)):
         lo = min(a[c], b[c])
         hi = max(a[c], b[c])
-        local = corner[c] - vert_start[a[c]]
+        local = corner[c] - vert_start[a[c]] + 2 * quarter * sub[c]
         if a[c] != lo:
-            local += half
+            local += quarter
         keys[c] = (lo * n_blocks + hi) * width + local
     return keys
 

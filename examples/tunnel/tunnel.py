@@ -4,10 +4,14 @@ The rock mass is cut by two joint sets; the tunnel (6 m wide, 6 m high) sits at 
 under gravity and a horizontal / vertical in situ stress.  The top heading is taken
 out first, then the bench, each followed by a static solve.  Two scenarios:
 
-    clamped   rough joints and a high horizontal stress: friction and clamping hold
-              the roof wedges;
-    keyblock  smooth joints (friction below the wedges' half apex angle) and a low
-              horizontal stress: the roof key block falls.
+    clamped   rough joints (55 deg) and a high horizontal stress: friction above the
+              wedges' half apex angles (40 deg in the roof, 50 deg in the walls) lets
+              the clamping hold them;
+    keyblock  smoother joints: friction (30 deg) below the roof wedges' half apex angle
+              (40 deg from vertical), so no clamping can hold them: the key block falls.
+
+Both start from an in situ stress inside the joints' strength (k0 near 1: a rock mass
+with k0 = 0.2 and 25 deg joints at these dips would be sliding before any excavation).
 
     python examples/tunnel/tunnel.py                 # small model, both scenarios
     python examples/tunnel/tunnel.py --size large --out out/tunnel
@@ -32,12 +36,13 @@ SIZES = {  # half width of the model (m), joint spacings (m)
     "large": (40.0, (1.0, 1.2)),
 }
 SCENARIOS = {  # friction (deg), ratio of horizontal to vertical in situ stress
-    "clamped": (45.0, 1.5),
-    "keyblock": (25.0, 0.2),
+    "clamped": (55.0, 1.2),
+    "keyblock": (30.0, 1.0),
 }
 DEPTH = 60.0         # depth of the tunnel axis below surface (m)
 DENSITY = 2600.0     # kg/m3
 WIDTH, HEIGHT, BENCH = 6.0, 6.0, 2.0   # tunnel width, height, bench height (m)
+RELAX_STEPS = 2000   # steps over which an excavated stage's support fades out
 
 
 def build(size, friction, k0):
@@ -47,9 +52,12 @@ def build(size, friction, k0):
     floor = -HEIGHT / 2
     heading = tunnel.intersection(bd.box(-WIDTH, floor + BENCH, WIDTH, floor + HEIGHT + 1))
     bench = tunnel.intersection(bd.box(-WIDTH, floor - 1, WIDTH, floor + BENCH))
-    joints = [bd.JointSet(dip=55.0, spacing=s1, origin=(0.3, 0.7)),
-              bd.JointSet(dip=125.0, spacing=s2, origin=(-0.2, 0.4))]
-    blocks = bd.cut(bd.box(-half, -half, half, half), joints, outlines=[heading, bench])
+    joints = [bd.JointSet(dip=50.0, spacing=s1, origin=(0.3, 0.7)),
+              bd.JointSet(dip=130.0, spacing=s2, origin=(-0.2, 0.4))]
+    # slivers under 0.1 m2 join a neighbour: they would only set a tiny time step and
+    # rattle (UDEC users delete or join them for the same reason)
+    blocks = bd.cut(bd.box(-half, -half, half, half), joints, outlines=[heading, bench],
+                    min_area=0.1)
 
     joint = bd.Coulomb(kn=2e10, ks=2e9, friction=friction)
     model = bd.Model(gravity=(0.0, -9.81), joint=joint)
@@ -91,7 +99,7 @@ def run(size="small", scenario="clamped", out="out/tunnel", max_steps=30_000):
     series.write(model)
     stages = [initial]
     for name, shape in (("top heading", heading), ("bench", bench)):
-        model.excavate(shape)
+        model.excavate(shape, relax=RELAX_STEPS)
         result = model.solve(ratio=1e-5, max_steps=max_steps)
         stages.append(result)
         series.write(model)

@@ -1,7 +1,8 @@
 """A time step above the stable limit is refused, with the limit named (SPEC section 4).
 
-The limit is 2 / omega_max with omega_max^2 = kn * perimeter / m_eff per block; a step
-at the default safety factor runs, one just above the limit is refused before any step.
+The limit is 2 / omega_max with omega_max^2 = 2 kn 1.25 P (1/m + R^2/I) per block
+(integrate.block_dt_limits); a step at the default safety factor runs, one just above
+the limit is refused before any step.
 """
 
 import re
@@ -38,12 +39,13 @@ def test_time_step_below_limit_runs_and_default_uses_safety_factor():
 
 
 def test_limit_matches_single_block_estimate():
-    """For a 1 m square, m_eff = I / R^2 with I = m / 6 and R the corner distance plus
-    the 2 % rounding, and the perimeter is 4 m."""
+    """For a 1 m square: I = m / 6, R the corner distance plus the 2 % rounding, and the
+    perimeter is 4 m."""
     model = _model()
     m = 2600.0
     reach = 0.5 ** 0.5 + 0.02
-    expected = 2.0 * (m / 6.0 / reach ** 2 / (1e10 * 4.0)) ** 0.5
+    compliance = 1.0 / m + reach ** 2 / (m / 6.0)
+    expected = 2.0 / (2.0 * 1e10 * 1.25 * 4.0 * compliance) ** 0.5
     assert abs(model.dt_limit - expected) / expected < 1e-12
 
 
