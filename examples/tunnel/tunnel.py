@@ -31,6 +31,7 @@ import blockdem as bd
 from blockdem.io import VTUSeries
 
 SIZES = {  # half width of the model (m), joint spacings (m)
+    "tiny": (10.0, (2.0, 2.4)),      # for the test suite
     "small": (15.0, (2.0, 2.4)),
     "medium": (25.0, (1.5, 1.8)),
     "large": (40.0, (1.0, 1.2)),
@@ -66,10 +67,11 @@ def build(size, friction, k0):
     # in situ stress at the tunnel axis y = 0 (compression negative), growing with depth
     sv = -rho_g * DEPTH
     model.insitu(k0 * sv, sv, 0.0, gradient=(k0 * rho_g, rho_g, 0.0), datum=0.0)
-    # the far field carries the in situ stress; the base sits on rollers
-    for side in ("top", "left", "right"):
-        model.boundary("traction", side)
-    model.boundary("roller", "bottom")
+    # the overburden loads the top; sides and base sit on rollers, which also keep the
+    # assembly from drifting as a whole
+    model.boundary("traction", "top")
+    for side in ("left", "right", "bottom"):
+        model.boundary("roller", side)
     return model, heading, bench
 
 
@@ -115,6 +117,7 @@ def run(size="small", scenario="clamped", out="out/tunnel", max_steps=30_000):
     report["roof_settlement_m"] = float(-model.displacement[roof, 1])
     report["max_displacement_m"] = float(max(s.max_displacement for s in stages[1:]))
     report["stable"] = all(s.stable for s in stages[1:])
+    report["removed"] = int(model.removed.sum())
     return report
 
 
