@@ -480,9 +480,12 @@ def _outline(outline, name):
 def _grid(region):
     """Snap-rounding grid (m) for noding: a power of two near 1e-13 of the region's size
     (far below any block, far above round-off), but never finer than float64 resolves at
-    the region's coordinates."""
+    the region's coordinates.  The size is the smaller of the region's extent and its
+    thickness (2 x area / perimeter): snapping a sliver region's outline by 1e-13 of its
+    length would change its area by far more than 1e-9."""
     x0, y0, x1, y1 = region.bounds
-    fine = max(1e-13 * max(x1 - x0, y1 - y0), 4e-16 * max(abs(x0), abs(y0), abs(x1), abs(y1)))
+    size = min(max(x1 - x0, y1 - y0), 2.0 * region.area / region.length)
+    fine = max(1e-13 * size, 4e-16 * max(abs(x0), abs(y0), abs(x1), abs(y1)), 1e-300)
     return 2.0 ** math.ceil(math.log2(fine))
 
 
@@ -542,6 +545,8 @@ def _jitter(jitter, spacing, trace, gap):
 def _param(value, name, allowed):
     """`value` as a finite float, or MaterialError naming `name` and what is allowed."""
     try:
+        if isinstance(value, (bool, np.bool_, str, bytes)):
+            raise TypeError  # float() would take them; a number was meant
         v = float(value)
     except (TypeError, ValueError):
         raise MaterialError(f"JointSet: {name} = {value!r} is not a number; "
@@ -553,6 +558,8 @@ def _param(value, name, allowed):
 
 def _finite(value, name):
     try:
+        if isinstance(value, (bool, np.bool_, str, bytes)):
+            raise TypeError  # float() would take them; a number was meant
         v = float(value)
     except (TypeError, ValueError):
         raise GeometryError(f"{name} = {value!r} is not a number") from None

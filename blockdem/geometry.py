@@ -5,10 +5,17 @@ Everything here is plain NumPy on one polygon at a time; it runs when blocks are
 never inside a time step.  Imports nothing of blockdem but its errors.
 """
 
+import math
+
 import numpy as np
 import shapely
 
 from .errors import GeometryError
+
+# Largest and smallest extent (m) of a block: beyond them its area and polar moment of
+# inertia (extent^2 and extent^4, times density) leave the range of float64.
+MAX_EXTENT = 1e30
+MIN_EXTENT = 1e-30
 
 
 def as_polygon(vertices, name="polygon"):
@@ -19,7 +26,10 @@ def as_polygon(vertices, name="polygon"):
     for non-finite coordinates, fewer than three distinct vertices, zero area or a
     self-intersecting outline.
     """
-    v = np.asarray(vertices, dtype=float)
+    try:
+        v = np.asarray(vertices, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise GeometryError(f"{name}: vertices must be an (n, 2) array of numbers ({e})") from None
     if v.ndim != 2 or v.shape[1] != 2:
         raise GeometryError(f"{name}: vertices must have shape (n, 2), got {v.shape}")
     bad = np.flatnonzero(~np.isfinite(v).all(axis=1))
@@ -30,16 +40,29 @@ def as_polygon(vertices, name="polygon"):
     # tolerances below are relative to the polygon's own size, so work about its corner:
     # mine coordinates (x ~ 5e5 m) must not make a 1 m block look degenerate
     origin = v.min(axis=0) if len(v) else np.zeros(2)
+    with np.errstate(over="ignore"):
+        extent = float(np.ptp(v, axis=0).max()) if len(v) else 0.0
+    if not extent <= MAX_EXTENT:
+        # beyond it the area and inertia (extent^2, extent^4) overflow float64
+        far = int(np.argmax(np.abs(v - origin).max(axis=1)))
+        raise GeometryError(f"{name}: extent {extent:g} m (vertex {far} at {v[far].tolist()}) "
+                            f"is too large; allowed: at most {MAX_EXTENT:g} m")
     v = _drop_degenerate(v - origin)
     if len(v) < 3:
         raise GeometryError(f"{name}: zero area (needs at least 3 distinct, non-collinear "
                             f"vertices)")
+    if extent < MIN_EXTENT:
+        raise GeometryError(f"{name}: extent {extent:g} m is too small (its inertia underflows); "
+                            f"allowed: at least {MIN_EXTENT:g} m")
     # GEOS validity is the fast test; the pairwise scan only runs to name the edges
     if not shapely.is_valid(shapely.Polygon(v)):
         crossing = _first_self_intersection(v)
         if crossing is not None:
             i, j = crossing
             raise GeometryError(f"{name}: self-intersecting, edge {i} crosses edge {j}")
+        # GEOS sees what the scan's tolerances miss: never pass an invalid outline on
+        reason = shapely.is_valid_reason(shapely.Polygon(v + origin))
+        raise GeometryError(f"{name}: not a simple polygon ({reason})")
     area = signed_area(v)
     scale = np.ptp(v, axis=0).max()
     if abs(area) <= 1e-12 * scale * scale:
@@ -112,10 +135,18 @@ def signed_area(v):
 def mass_properties(v, density):
     """Mass (kg), centroid (m) and polar moment of inertia about the centroid (kg m^2)
     of a uniform polygon of `density` (kg/m^2 per metre of thickness), exact for any simple
-    polygon, convex or not (sum over the triangles fanned from its first vertex, so that
-    far-from-origin coordinates keep their digits)."""
+    polygon, convex or not, in either orientation (sum over the triangles fanned from its
+    first vertex, so that far-from-origin coordinates keep their digits).  Raises
+    GeometryError for a polygon of zero area."""
+    v = np.asarray(v, dtype=float)
     shift = v[0]
+    area = signed_area(v - shift)
+    if not (math.isfinite(area) and area != 0.0):
+        raise GeometryError(f"mass_properties: the polygon's area is {area!r} m^2; "
+                            f"validate it with as_polygon first")
     m, c, i = _mass_properties(v - shift, density)
+    if area < 0:  # clockwise: the same polygon, its signed sums all change sign
+        m, i = -m, -i
     return m, c + shift, i
 
 

@@ -31,7 +31,7 @@ CONTACT_LENGTH_BOUND = 1.25
 
 @njit(cache=True)
 def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass, inv_mass,
-              inv_inertia, reach, flags, load, gravity, dt, alpha):
+              inv_inertia, reach, flags, load, gravity, dt, alpha, energy):
     """Advance every block one step in place; returns (max unbalanced force (N), mean
     applied force (N)) over free blocks not falling (DETACHED), the two halves of the
     static ratio.
@@ -43,6 +43,11 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
     HOLD_SPIN blocks their spin.
     An unbalanced moment counts as the force |M| / reach, so a block that is balanced in
     force but not in moment is not mistaken for one at rest.
+
+    energy: float64[8] ledger (J): adds the work of gravity (slot 0), of boundary loads
+    and moving fixed blocks (1) and the work local damping takes out (3), each force
+    times the mean of the old and new half-step velocities times dt, which is exactly
+    the kinetic energy change of central differences.
     """
     worst = 0.0
     applied = 0.0
@@ -52,6 +57,9 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
         if f & _REMOVED:
             continue
         if f & _FIXED:
+            # a moving fixed block does work on the blocks it pushes
+            energy[1] -= (force[i, 0] * vel[i, 0] + force[i, 1] * vel[i, 1]
+                          + moment[i] * omega[i]) * dt
             pos[i, 0] += vel[i, 0] * dt
             pos[i, 1] += vel[i, 1] * dt
             angle[i] += omega[i] * dt
@@ -70,18 +78,28 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
             applied += load[i] + mass[i] * np.sqrt(gravity[0] ** 2 + gravity[1] ** 2) + np.sqrt(
                 ext_force[i, 0] ** 2 + ext_force[i, 1] ** 2)
             n_free += 1
+        dx = dy = dm = 0.0
         if alpha > 0.0:
-            fx -= alpha * abs(fx) * np.sign(vel[i, 0])
-            fy -= alpha * abs(fy) * np.sign(vel[i, 1])
-            m -= alpha * abs(m) * np.sign(omega[i])
-        vel[i, 0] += fx * inv_mass[i] * dt
-        vel[i, 1] += fy * inv_mass[i] * dt
-        omega[i] += m * inv_inertia[i] * dt
+            dx = -alpha * abs(fx) * np.sign(vel[i, 0])
+            dy = -alpha * abs(fy) * np.sign(vel[i, 1])
+            dm = -alpha * abs(m) * np.sign(omega[i])
+        v0x, v0y, w0 = vel[i, 0], vel[i, 1], omega[i]
+        vel[i, 0] += (fx + dx) * inv_mass[i] * dt
+        vel[i, 1] += (fy + dy) * inv_mass[i] * dt
+        omega[i] += (m + dm) * inv_inertia[i] * dt
+        ux = 0.5 * (v0x + vel[i, 0]) * dt
+        uy = 0.5 * (v0y + vel[i, 1]) * dt
+        ut = 0.5 * (w0 + omega[i]) * dt
+        energy[0] += mass[i] * (gravity[0] * ux + gravity[1] * uy)
+        energy[1] += ext_force[i, 0] * ux + ext_force[i, 1] * uy + ext_moment[i] * ut
+        energy[3] -= dx * ux + dy * uy + dm * ut
         pos[i, 0] += vel[i, 0] * dt
         pos[i, 1] += vel[i, 1] * dt
         angle[i] += omega[i] * dt
+        if not (np.isfinite(pos[i, 0]) and np.isfinite(pos[i, 1]) and np.isfinite(angle[i])):
+            worst = np.inf
     if n_free == 0:
-        return 0.0, 0.0
+        return worst if not np.isfinite(worst) else 0.0, 0.0
     return worst, applied / n_free
 
 

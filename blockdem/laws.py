@@ -24,13 +24,17 @@ OPENING_TOLERANCE = 1e-12
 
 @njit(cache=True)
 def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
-            pos, vel, omega, inv_mass, table, dt, viscous, force_out):
+            pos, vel, omega, inv_mass, radius, table, dt, viscous, force_out, energy):
     """Coulomb slip law for every contact, in place.
 
     Contact arrays as in state.Contacts (c rows); block arrays pos, vel: float64[n, 2],
     omega, inv_mass: float64[n]; table: float64[k, 7] rows of materials.JOINT_COLUMNS;
-    dt: s; viscous: critical damping ratio of the contact dashpots (0 = none);
-    force_out: float64[c, 2] (N), total force on block a (springs + dashpots).
+    radius: float64[n] (m) rounding; dt: s; viscous: critical damping ratio of the
+    contact dashpots (0 = none); force_out: float64[c, 2] (N), total force on block a
+    (springs + dashpots); energy: float64[8] ledger (J), adds friction (slot 2),
+    dashpots (4) and the strain energy a breaking bond releases (5).
+    Returns the deepest overlap as a fraction of the two rounding radii: beyond 1 a
+    corner has passed through the other block's core, and the geometry means nothing.
 
         Fn = kn * L * (overlap + un0)              (compression positive)
         Fn < -T L          -> opens: Fn = Fs = 0, bond lost
@@ -43,9 +47,11 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
     corner really overlaps, and edge contact lengths that change while sliding keep
     stress = force / length.
     """
+    deepest = 0.0
     for c in range(len(a)):
         ia = a[c]
         ib = b[c]
+        deepest = max(deepest, -gap[c] / (radius[ia] + radius[ib]))
         nx = normal[c, 0]
         ny = normal[c, 1]
         tx = -ny
@@ -72,6 +78,7 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
         if f_n < -tension and un0[c] - gap[c] < -OPENING_TOLERANCE:
             if bonded:
                 st = (st & ~_BONDED) | _BROKEN
+                energy[5] += 0.5 * (f_n * f_n / kn + fs[c] * fs[c] / ks)
             st |= _OPEN
             if not was_open:
                 st |= _OPENED
@@ -84,13 +91,20 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
             if abs(f_s) > limit:
                 if bonded:
                     st = (st & ~_BONDED) | _BROKEN
+                    peak = max(limit, 0.0)
                     limit = f_n * row[2]
+                    # the shear spring unloads from the peak to the residual strength
+                    energy[5] += 0.5 * (peak * peak - max(limit, 0.0) ** 2) / ks
                 limit = max(limit, 0.0)
+                # friction works over the plastic part of the shear increment
+                energy[2] += limit * (abs(f_s) - limit) / ks
                 f_s = limit if f_s > 0.0 else -limit
                 st |= _SLIP | _SLIPPED
                 if abs(us[c]) < row[6]:
                     dilation = abs(dus) * row[5]
                     un0[c] += dilation
+                    # that share of the shear work lifts the joint instead of heating it
+                    energy[2] -= f_n * dilation
         us[c] += dus
         fn[c] = f_n
         fs[c] = f_s
@@ -103,8 +117,10 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
             dn = -2.0 * viscous * np.sqrt(m_eff * kn) * (vn - dilation / dt)
             if not (st & _SLIP):  # a slipping joint dissipates by friction alone
                 ds = -2.0 * viscous * np.sqrt(m_eff * ks) * vs
+        energy[4] -= (dn * vn + ds * vs) * dt
         force_out[c, 0] = (f_n + dn) * nx + (f_s + ds) * tx
         force_out[c, 1] = (f_n + dn) * ny + (f_s + ds) * ty
+    return deepest
 
 
 @njit(cache=True)

@@ -6,6 +6,7 @@ kernels.  Imports nothing of blockdem but its errors.
 """
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,20 +15,32 @@ from .errors import MaterialError
 
 
 def _check(owner, name, value, low=None, high=None, low_open=True, high_open=True):
-    """Raise MaterialError naming `owner.name` unless low < value < high (or <=)."""
-    try:
-        ok = math.isfinite(float(value))
-    except (TypeError, ValueError):
-        ok = False
+    """`value` as a float; MaterialError naming `owner.name`, the value and the allowed
+    range unless it is a real number (not a bool or a string) with low < value < high
+    (or <=)."""
+    lo = "-inf" if low is None else f"{low:g}"
+    hi = "inf" if high is None else f"{high:g}"
+    rng = f"{'(' if low_open else '['}{lo}, {hi}{')' if high_open else ']'}"
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]  # a 0-d array is its scalar
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise MaterialError(f"{owner}.{name} = {value!r} is not a number; allowed range {rng}")
+    v = float(value)
+    ok = math.isfinite(v)
     if ok and low is not None:
-        ok = value > low if low_open else value >= low
+        ok = v > low if low_open else v >= low
     if ok and high is not None:
-        ok = value < high if high_open else value <= high
+        ok = v < high if high_open else v <= high
     if not ok:
-        lo = "-inf" if low is None else f"{low:g}"
-        hi = "inf" if high is None else f"{high:g}"
-        rng = f"{'(' if low_open else '['}{lo}, {hi}{')' if high_open else ']'}"
         raise MaterialError(f"{owner}.{name} = {value!r} is outside the allowed range {rng}")
+    return v
+
+
+def _validate(obj, name, **limits):
+    """Check `obj.name` (see _check) and store it as a float: a frozen dataclass keeps the
+    normalised value, so equal materials compare and hash equal whatever number type
+    made them."""
+    object.__setattr__(obj, name, _check(type(obj).__name__, name, getattr(obj, name), **limits))
 
 
 @dataclass(frozen=True)
@@ -40,7 +53,7 @@ class Rock:
     density: float = 2600.0
 
     def __post_init__(self):
-        _check("Rock", "density", self.density, low=0.0)
+        _validate(self, "density", low=0.0)
 
 
 @dataclass(frozen=True)
@@ -72,14 +85,14 @@ class Coulomb:
     dilation_limit: float | None = None
 
     def __post_init__(self):
-        _check("Coulomb", "kn", self.kn, low=0.0)
-        _check("Coulomb", "ks", self.ks, low=0.0)
-        _check("Coulomb", "friction", self.friction, low=0.0, high=90.0, low_open=False)
-        _check("Coulomb", "cohesion", self.cohesion, low=0.0, low_open=False)
-        _check("Coulomb", "tension", self.tension, low=0.0, low_open=False)
-        _check("Coulomb", "dilation", self.dilation, low=0.0, high=90.0, low_open=False)
+        _validate(self, "kn", low=0.0)
+        _validate(self, "ks", low=0.0)
+        _validate(self, "friction", low=0.0, high=90.0, low_open=False)
+        _validate(self, "cohesion", low=0.0, low_open=False)
+        _validate(self, "tension", low=0.0, low_open=False)
+        _validate(self, "dilation", low=0.0, high=90.0, low_open=False)
         if self.dilation_limit is not None:
-            _check("Coulomb", "dilation_limit", self.dilation_limit, low=0.0, low_open=False)
+            _validate(self, "dilation_limit", low=0.0, low_open=False)
 
     def row(self):
         """This law as one row of the kernels' joint table (see JOINT_COLUMNS)."""

@@ -33,6 +33,14 @@ SKIN_FRACTION = 0.1
 TOUCH_FRACTION = 1e-10
 # A good state is kept every this many steps, to roll back to if a run goes unstable.
 CHECKPOINT_EVERY = 1000
+# Slots of the energy ledger, Model._ledger (the kernels add to 0-5).
+LEDGER = ("gravity_work", "boundary_work", "friction", "damping", "viscous", "bonds",
+          "excavated", "reference", "scale")
+LEDGER_SIZE = len(LEDGER)
+# Energy created beyond this fraction of all that was put in means the run is unstable.
+ENERGY_CREATED_LIMIT = 0.1
+# Steps between the energy checks of instability.
+ENERGY_CHECK_EVERY = 100
 # Area fraction of a block across an excavation outline that counts as straddling it.
 STRADDLE_FRACTION = 1e-3
 # Steps between checks for blocks that fall or slide away.
@@ -175,6 +183,9 @@ class Model:
         self._histories = {}
         self._insitu = None
         self._relax = None          # [force, moment, total steps, steps left] of excavation
+        # energy ledger (J): work of gravity, of boundaries; dissipated by friction, local
+        # damping, dashpots, breaking bonds; taken out by excavation; reference energy
+        self._ledger = np.zeros(LEDGER_SIZE)
 
     # ---------------------------------------------------------------- building
     def add_block(self, vertices, rock=None, fixed=False, joint=None):
@@ -216,6 +227,20 @@ class Model:
         b.vel[ids] = np.asarray(velocity, dtype=float)
         b.omega[ids] = 0.0
         self._changed()
+
+    def set_velocity(self, ids_or_mask, velocity=(0.0, 0.0), spin=0.0):
+        """Set the velocity (m/s) and spin (rad/s) of blocks: an initial condition for
+        free blocks (the energy ledger counts it as energy put in), a prescribed motion
+        for fixed ones."""
+        ids = self._ids(ids_or_mask)
+        v = np.asarray(velocity, dtype=float)
+        if not (np.isfinite(v).all() and v.shape[-1:] == (2,) and math.isfinite(spin)):
+            raise BlockdemError(f"set_velocity: velocity {velocity!r} and spin {spin!r} must be "
+                                f"finite, velocity as (vx, vy)")
+        before = self._kinetic_and_strain()[0]
+        self._blocks.vel[ids] = v
+        self._blocks.omega[ids] = spin
+        self._ledger[LEDGER.index("reference")] += self._kinetic_and_strain()[0] - before
 
     def free(self, ids_or_mask):
         """Release fixed blocks: they move under the forces on them again."""
@@ -311,11 +336,8 @@ class Model:
     @property
     def dt_limit(self):
         """Stable limit of the time step (s) for the current blocks and joints."""
-        if self._dt_limit is None:
-            b = self._blocks
-            self._dt_limit = stable_dt(b.mass, b.inertia, b.reach, b.perimeter, b.flags,
-                                       self._stiffness())
-        return self._dt_limit
+        b = self._blocks   # not cached: joints may be changed in place between runs
+        return stable_dt(b.mass, b.inertia, b.reach, b.perimeter, b.flags, self._stiffness())
 
     def _stiffness(self):
         """The largest joint stiffness (Pa/m), which bounds the stable step."""
@@ -351,9 +373,11 @@ class Model:
         if steps < 0:
             raise BlockdemError(f"cycle(steps={steps}) needs steps >= 0")
         dt = self.dt
+        self._check_histories()
         self._keep_good()
         for _ in range(steps):
             self._cycle(dt, self.damping)
+        self._keep_good()
 
     def run(self, time, damping=None, viscous=None):
         """Dynamic run for `time` seconds: no damping unless told (damping = local
@@ -368,12 +392,14 @@ class Model:
         old_viscous = self.viscous
         if viscous is not None:
             self.viscous = _fraction("viscous", viscous)
+        self._check_histories()
         self._keep_good()
         try:
             for _ in range(steps):
                 self._cycle(dt, alpha)
         finally:
             self.viscous = old_viscous
+        self._keep_good()
 
     def solve(self, ratio=1e-5, max_steps=200_000, damping=0.8, moved=None, scaling=True):
         """Cycle to static equilibrium with local damping until the ratio of the largest
@@ -401,6 +427,7 @@ class Model:
                                           self._stiffness())
             dt = SAFETY_FACTOR * target
             inv_mass, inv_inertia = b.inv_mass / factor, b.inv_inertia / factor
+        self._check_histories()
         self._keep_good()
         start = b.pos.copy()
         self._contacts.state &= ~int(ContactState.SLIPPED | ContactState.OPENED)
@@ -416,6 +443,7 @@ class Model:
             converged = self._ratio < ratio and self._relax is None
             if steps % DETACH_CHECK_EVERY == 0:
                 watch = self._mark_detached(watch, start, moved)
+        self._keep_good()
         result = self._report(converged, steps, ratio, history[:steps], start, moved)
         if not converged:
             warnings.warn(f"Model.solve: {result}", RuntimeWarning, stacklevel=2)
@@ -486,6 +514,7 @@ class Model:
         c.un0[touching] = fn / kn + c.gap[touching]
         c.us[touching] = 0.0
         self._insitu = (stress, grad, float(datum))
+        self._restart_ledger()
 
     def boundary(self, kind, side, stress=None, velocity=(0.0, 0.0)):
         """Condition on one side ('left', 'right', 'bottom', 'top') of the assembly:
@@ -584,14 +613,16 @@ class Model:
         b, c = self._blocks, self._contacts
         b.flags[ids] |= int(BlockFlag.REMOVED)
         b.flags[ids] &= ~int(BlockFlag.DETACHED)
+        gone = np.zeros(b.n, dtype=bool)
+        gone[ids] = True
+        leaving = gone[c.a] | gone[c.b]
+        self._ledger[LEDGER.index("excavated")] += sum(self._kinetic_and_strain(gone, leaving))
         for name in ("inv_mass", "inv_inertia", "omega", "ext_moment"):
             getattr(b, name)[ids] = 0.0
         b.vel[ids] = 0.0
         b.ext_force[ids] = 0.0
         b.ext_dipole[ids] = 0.0
-        gone = np.zeros(b.n, dtype=bool)
-        gone[ids] = True
-        c.select(~(gone[c.a] | gone[c.b]))
+        c.select(~leaving)
         self._force_c = np.zeros((c.n, 2))
         self._changed()
 
@@ -611,8 +642,24 @@ class Model:
         """dict name -> History of the recorded quantities."""
         return dict(self._histories)
 
+    def _check_histories(self):
+        """Refuse to step while a history has no function (one loaded from a checkpoint),
+        before any step is taken."""
+        for name, record in self._histories.items():
+            if record.fn is None:
+                raise BlockdemError(
+                    f"history {name!r} was loaded from a checkpoint without its function "
+                    f"(functions cannot be saved): set model.histories[{name!r}].fn = "
+                    f"<function of the model> to go on recording (its rows are kept)")
+
     def _keep_good(self):
-        self._good = (self._blocks.snapshot(), self._contacts.snapshot(), self.time, self.step)
+        """Remember this state to roll back to, unless it is already broken (a user who
+        wrote NaN into the model must not make that the state to return to)."""
+        b = self._blocks
+        if self._good is not None and not (np.isfinite(b.pos).all() and np.isfinite(b.vel).all()):
+            return
+        self._good = (b.snapshot(), self._contacts.snapshot(), self.time, self.step,
+                      self._ledger.copy())
 
     def _cycle(self, dt, alpha, inv_mass=None, inv_inertia=None):
         """One step of the distinct element cycle; inv_mass, inv_inertia replace the
@@ -627,16 +674,17 @@ class Model:
         self._narrow_phase()
         c = self._contacts
         # 3. contact laws
-        coulomb(c.a, c.b, c.normal, c.point, c.gap, c.length, c.material, c.un0, c.us, c.fn,
-                c.fs, c.state, b.pos, b.vel, b.omega, b.inv_mass, table, dt, self.viscous,
-                self._force_c)
+        deepest = coulomb(c.a, c.b, c.normal, c.point, c.gap, c.length, c.material, c.un0, c.us,
+                          c.fn, c.fs, c.state, b.pos, b.vel, b.omega, b.inv_mass, b.radius, table,
+                          dt, self.viscous, self._force_c, self._ledger)
         # 4. sum forces onto blocks
         gather_forces(c.a, c.b, c.point, self._force_c, b.pos, b.force, b.moment, self._load)
         # 5. integrate motion
         ext_force, ext_moment = self._external_loads()
         worst, applied = integrate(b.pos, b.vel, b.angle, b.omega, b.force, b.moment,
                                    ext_force, ext_moment, b.mass, inv_mass, inv_inertia,
-                                   b.reach, b.flags, self._load, self.gravity, dt, alpha)
+                                   b.reach, b.flags, self._load, self.gravity, dt, alpha,
+                                   self._ledger)
         place_vertices(b.pos, b.angle, b.vert_local, b.core_local, b.vert_start, b.vert_world,
                        b.core_world)
         self.time += dt
@@ -645,7 +693,12 @@ class Model:
         # 6. checks
         self._ratio = worst / applied if applied > 0 else 0.0
         if not math.isfinite(worst):
-            self._unstable(dt)
+            self._unstable(dt, "non-finite position or velocity")
+        if deepest > 1.0:
+            self._unstable(dt, "a corner passed through another block's rounded core in one "
+                               "step (overlap beyond the rounding)")
+        if self.step % ENERGY_CHECK_EVERY == 0 and self._energy_created() > ENERGY_CREATED_LIMIT:
+            self._unstable(dt, "energy grew without a source")
         if self.step % CHECKPOINT_EVERY == 0:
             self._keep_good()
         for record in self._histories.values():
@@ -716,20 +769,41 @@ class Model:
         if len(self._force_c) != new.n:
             self._force_c = np.zeros((new.n, 2))
 
-    def _unstable(self, dt):
-        b = self._blocks
+    def _unstable(self, dt, why):
+        """Stop a run that went unstable: name the step, the blocks and the likely cause,
+        and roll the model back to its last good state."""
+        b, c = self._blocks, self._contacts
+        speed = np.hypot(b.vel[:, 0], b.vel[:, 1])
+        speed[~np.isfinite(speed)] = np.inf
         bad = np.flatnonzero(~np.isfinite(b.pos).all(axis=1) | ~np.isfinite(b.vel).all(axis=1))
-        block = int(bad[0]) if bad.size else -1
+        if not bad.size:
+            bad = np.argsort(speed)[::-1][:2]
         step = self.step
-        blocks, contacts, self.time, self.step = self._good
+        deep = ""
+        if c.n:
+            k = int(np.argmin(c.gap / (b.radius[c.a] + b.radius[c.b])))
+            deep = f"; deepest overlap {-c.gap[k]:.3g} m between blocks {c.a[k]} and {c.b[k]}"
+        blocks, contacts, self.time, self.step = self._good[:4]
+        self._ledger = self._good[4].copy()
         self._blocks.restore(blocks)
         self._contacts.restore(contacts)
         self._force_c = np.zeros((self._contacts.n, 2))
         self._broad_stale = True
         raise InstabilityError(
-            f"run went unstable at step {step}: block {block} has non-finite position or "
-            f"velocity (time step {dt:.3g} s, stable limit {self.dt_limit:.3g} s); the model "
-            f"was rolled back to step {self.step}")
+            f"run went unstable at step {step}: {why}; blocks {bad.tolist()} (fastest "
+            f"{np.max(speed):.3g} m/s){deep}.  Likely cause: a time step ({dt:.3g} s) too "
+            f"close to the stable limit {self.dt_limit:.3g} s, a joint stiffness too high for "
+            f"the blocks' masses, or a velocity that moves a block more than its rounding "
+            f"in one step.  The model was rolled back to step {self.step}.")
+
+    def _energy_created(self):
+        """Energy the run made from nothing, as a fraction of the most energy in play so
+        far (a running maximum, so a block at the top of its bounce still counts the
+        energy it had at the bottom)."""
+        e = self.energy
+        slot = LEDGER.index("scale")
+        self._ledger[slot] = max(self._ledger[slot], self._energy_scale(e["kinetic"], e["strain"], e))
+        return e["balance"]
 
     # ---------------------------------------------------------------- results
     @property
@@ -816,20 +890,69 @@ class Model:
         from .io import write_vtu  # io sits on top of model: imported when used
         return write_vtu(self, path)
 
+    def save(self, path):
+        """Save a checkpoint (.npz) from which Model.load continues bit for bit; returns
+        the Path.  Histories keep their rows, not their functions (see io.save_model)."""
+        from .io import save_model  # io sits on top of model: imported when used
+        return save_model(self, path)
+
+    @classmethod
+    def load(cls, path):
+        """The Model saved by save(path), ready to go on (see io.load_model)."""
+        from .io import load_model  # io sits on top of model: imported when used
+        return load_model(path)
+
     @property
     def energy(self):
-        """dict of energies (J per metre of thickness): kinetic, strain (elastic energy
-        stored in the contact springs), gravity (potential, -m g . x)."""
+        """dict of energies (J per metre of thickness):
+
+        kinetic, strain (stored in the contact springs), gravity (potential, -m g . x);
+        the ledger since the start (or since insitu()): gravity_work, boundary_work
+        (tractions, relaxing excavations, moving fixed blocks), friction, damping
+        (local), viscous (dashpots), bonds (released as bonds broke), excavated (taken
+        out with removed blocks), reference (kinetic + strain at the start); and balance:
+        (kinetic + strain + everything dissipated - reference - work) / (the most energy in
+        play so far), which stays near zero (below 1 % in the verification cases).  Kinetic energy uses
+        the true masses: during a mass-scaled solve() the balance does not hold."""
+        kinetic, strain = self._kinetic_and_strain()
+        b = self._blocks
+        free = b.inv_mass > 0
+        out = {"kinetic": kinetic, "strain": strain,
+               "gravity": float(-np.sum(b.mass[free] * (b.pos[free] @ self.gravity)))}
+        out.update({name: float(v) for name, v in zip(LEDGER, self._ledger)})
+        work = out["gravity_work"] + out["boundary_work"]
+        lost = out["friction"] + out["damping"] + out["viscous"] + out["bonds"] + out["excavated"]
+        residual = kinetic + strain + lost - out["reference"] - work
+        scale = max(out.pop("scale"), self._energy_scale(kinetic, strain, out))
+        out["balance"] = residual / scale if scale > 0 else 0.0
+        return out
+
+    @staticmethod
+    def _energy_scale(kinetic, strain, ledger):
+        """The energy in play: reference, work and what is stored or was lost."""
+        return (abs(ledger["reference"]) + abs(ledger["gravity_work"]) + abs(ledger["boundary_work"])
+                + kinetic + strain + ledger["friction"] + ledger["damping"] + ledger["viscous"]
+                + ledger["bonds"] + ledger["excavated"])
+
+    def _kinetic_and_strain(self, blocks=None, contacts=None):
+        """Kinetic energy of the free blocks and strain energy of the contacts (J),
+        optionally only of the given block mask and contact mask."""
         b, c = self._blocks, self._contacts
         free = b.inv_mass > 0
+        if blocks is not None:
+            free = free & blocks
         kinetic = 0.5 * np.sum(b.mass[free] * np.sum(b.vel[free] ** 2, axis=1)) + 0.5 * np.sum(
             b.inertia[free] * b.omega[free] ** 2)
         table = self._table()
-        kn = table[c.material, 0] * c.length
-        ks = table[c.material, 1] * c.length
-        strain = 0.5 * np.sum(c.fn ** 2 / kn) + 0.5 * np.sum(c.fs ** 2 / ks)
-        gravity = -np.sum(b.mass[free] * (b.pos[free] @ self.gravity))
-        return {"kinetic": float(kinetic), "strain": float(strain), "gravity": float(gravity)}
+        sel = slice(None) if contacts is None else contacts
+        kn = table[c.material[sel], 0] * c.length[sel]
+        ks = table[c.material[sel], 1] * c.length[sel]
+        strain = 0.5 * np.sum(c.fn[sel] ** 2 / kn) + 0.5 * np.sum(c.fs[sel] ** 2 / ks)
+        return float(kinetic), float(strain)
+
+    def _restart_ledger(self):
+        self._ledger[:] = 0.0
+        self._ledger[LEDGER.index("reference")] = sum(self._kinetic_and_strain())
 
 
 def _coords(p):

@@ -20,8 +20,7 @@ SQUARE = [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)]
 def test_free_flight_and_rotation_follow_closed_form():
     model = bd.Model(gravity=(0.0, -9.81))
     block = model.add_block(SQUARE)
-    model._blocks.vel[block] = (3.0, 4.0)
-    model._blocks.omega[block] = 2.0
+    model.set_velocity(block, (3.0, 4.0), spin=2.0)
     model.run(time=1.0)
     # the velocity starts at t = -dt/2 in central differences, so x(t) = v0 t + g t (t - dt)/2
     dt = 1.0 / model.step
@@ -54,8 +53,8 @@ def test_undamped_collision_conserves_momentum_and_energy(offset):
     model = bd.Model(gravity=(0.0, 0.0), joint=bd.Coulomb(kn=1e9, ks=1e9, friction=friction))
     left = model.add_block(np.array(SQUARE) + (-1.0, 0.0))
     right = model.add_block(np.array(SQUARE) + (1.0, offset))
-    model._blocks.vel[left] = (2.0, 0.0)
-    model._blocks.vel[right] = (-1.0, 0.0)
+    model.set_velocity(left, (2.0, 0.0))
+    model.set_velocity(right, (-1.0, 0.0))
     # a contact starts at some instant inside a step, an O(dt) energy error: half the
     # default step keeps it well inside the bound (0.4 % measured, 0.5 % at the default)
     model.dt = 0.25 * model.dt_limit
