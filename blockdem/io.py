@@ -278,18 +278,19 @@ CHECKPOINT_FORMAT = 1
 # Model gains one that is not here, so a checkpoint can never silently drop state.
 CHECKPOINT_SAVED = ("gravity", "rounding", "joints", "damping", "viscous", "time", "step",
                     "_blocks", "_contacts", "_pairs", "_broad_pos", "_broad_angle",
-                    "_broad_stale", "_skin", "_touch", "_user_dt", "_dt_limit", "_force_c",
+                    "_broad_stale", "_skin", "_touch", "_user_dt", "_force_c",
                     "_load", "_ratio", "_histories", "_insitu", "_relax", "_ledger")
 # Not saved: `_good`, the rollback state of an unstable run; every entry point (cycle,
 # run, solve) renews it before stepping, and a loaded model starts with its own state.
-CHECKPOINT_SKIPPED = ("_good",)
+# _good is the rollback state (load makes a new one); progress is a display choice
+CHECKPOINT_SKIPPED = ("_good", "progress")
 
 _MODEL_FLOATS = ("damping", "viscous", "time", "_skin", "_touch", "_ratio")
 # Arrays saved as they are; one a Model of this version lacks is left out, and one a
 # file lacks keeps the Model's default (a checkpoint from before it existed).
 _MODEL_ARRAYS = ("gravity", "_pairs", "_broad_pos", "_broad_angle", "_force_c", "_load",
                  "_ledger")
-_MODEL_OPTIONAL = ("rounding", "_user_dt", "_dt_limit")     # float or None
+_MODEL_OPTIONAL = ("rounding", "_user_dt")     # float or None
 
 
 class _LoadedHistory(History):

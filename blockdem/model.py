@@ -22,6 +22,7 @@ from .geometry import as_polygon
 from .integrate import SAFETY_FACTOR, integrate, mass_scaling, stable_dt
 from .laws import OPENING_TOLERANCE, coulomb, gather_forces
 from .materials import Coulomb, Rock, joint_table
+from .progress import Stepping
 from .stress import block_stress
 from .state import BlockFlag, Blocks, Contacts, ContactState, disc_rows, polygon_rows
 
@@ -43,6 +44,8 @@ ENERGY_CREATED_LIMIT = 0.1
 ENERGY_CHECK_EVERY = 100
 # Area fraction of a block across an excavation outline that counts as straddling it.
 STRADDLE_FRACTION = 1e-3
+# Loops shorter than this show no progress bar unless asked to.
+PROGRESS_MIN_STEPS = 2000
 # Steps between checks for blocks that fall or slide away.
 DETACH_CHECK_EVERY = 100
 # Checks in a row with a growing speed that mark a moving block as sliding away.
@@ -163,6 +166,7 @@ class Model:
         if not isinstance(self.joints[0], Coulomb):
             raise BlockdemError(f"Model.joint must be a bd.Coulomb, got {type(joint).__name__}")
         self.damping = 0.0          # local damping fraction used by cycle()
+        self.progress = None        # progress bars: True, False, None (long loops on a tty)
         self.viscous = 0.0          # critical damping ratio of contact dashpots
         self.time = 0.0
         self.step = 0
@@ -175,7 +179,6 @@ class Model:
         self._skin = 0.0
         self._touch = OPENING_TOLERANCE
         self._user_dt = None
-        self._dt_limit = None
         self._force_c = np.zeros((0, 2))
         self._load = np.zeros(0)
         self._ratio = np.inf
@@ -310,9 +313,8 @@ class Model:
         return ids
 
     def _changed(self):
-        """Blocks or their fixity changed: redo the broad phase and the time step."""
+        """Blocks or their fixity changed: redo the broad phase."""
         self._broad_stale = True
-        self._dt_limit = None
 
     def _ids(self, ids_or_mask):
         """Block rows from ids or a boolean mask; a removed or unknown id raises."""
@@ -367,22 +369,28 @@ class Model:
         self._user_dt = float(value)
 
     # ---------------------------------------------------------------- advancing
-    def cycle(self, steps):
-        """Take `steps` plain steps with the model's current damping settings."""
+    def cycle(self, steps, progress=None):
+        """Take `steps` plain steps with the model's current damping settings.
+        progress: show a progress bar (None: when standard error is a terminal)."""
         steps = int(steps)
         if steps < 0:
             raise BlockdemError(f"cycle(steps={steps}) needs steps >= 0")
         dt = self.dt
         self._check_histories()
         self._keep_good()
-        for _ in range(steps):
-            self._cycle(dt, self.damping)
-        self._keep_good()
+        with Stepping(steps, "cycle", self._show(progress, steps)) as stepping:
+            for _ in range(steps):
+                self._cycle(dt, self.damping)
+                if stepping.tick(self.time):
+                    break
+        self._finish(stepping)
 
-    def run(self, time, damping=None, viscous=None):
+    def run(self, time, damping=None, viscous=None, progress=None):
         """Dynamic run for `time` seconds: no damping unless told (damping = local
         damping fraction, viscous = critical ratio of contact dashpots).  The step is
-        shortened slightly so that the run ends exactly at `time`."""
+        shortened slightly so that the run ends exactly at `time`.  progress: show a
+        progress bar (None: when standard error is a terminal).  Ctrl-C stops at the end
+        of a step with the model intact (then KeyboardInterrupt is raised)."""
         if not (math.isfinite(time) and time > 0):
             raise TimeStepError(f"run(time={time!r}) needs a time > 0 (s)")
         dt = self.dt
@@ -395,13 +403,17 @@ class Model:
         self._check_histories()
         self._keep_good()
         try:
-            for _ in range(steps):
-                self._cycle(dt, alpha)
+            with Stepping(steps, "run", self._show(progress, steps)) as stepping:
+                for _ in range(steps):
+                    self._cycle(dt, alpha)
+                    if stepping.tick(self.time):
+                        break
         finally:
             self.viscous = old_viscous
-        self._keep_good()
+        self._finish(stepping)
 
-    def solve(self, ratio=1e-5, max_steps=200_000, damping=0.8, moved=None, scaling=True):
+    def solve(self, ratio=1e-5, max_steps=200_000, damping=0.8, moved=None, scaling=True,
+              progress=None):
         """Cycle to static equilibrium with local damping until the ratio of the largest
         unbalanced force to the mean applied force falls below `ratio`, or `max_steps`
         is reached (then a warning says so and the result reports it).
@@ -415,6 +427,8 @@ class Model:
         median extra inertia (integrate.mass_scaling), so the step is set by typical
         blocks: the equilibrium reached is the same, the path to it is not physical
         (use run() for dynamics).  Returns a SolveResult, the stage report.
+        progress: show a progress bar with the ratio (None: when standard error is a
+        terminal); Ctrl-C stops at the end of a step, model intact (KeyboardInterrupt).
         """
         if not (math.isfinite(ratio) and ratio > 0):
             raise BlockdemError(f"solve(ratio={ratio!r}) needs a ratio > 0")
@@ -436,14 +450,17 @@ class Model:
         moved = self._moved_threshold() if moved is None else moved
         steps = 0
         converged = False
-        while steps < max_steps and not converged:
-            self._cycle(dt, alpha, inv_mass, inv_inertia)
-            history[steps] = self._ratio
-            steps += 1
-            converged = self._ratio < ratio and self._relax is None
-            if steps % DETACH_CHECK_EVERY == 0:
-                watch = self._mark_detached(watch, start, moved)
-        self._keep_good()
+        with Stepping(None, "solve", self._show(progress, max_steps)) as stepping:
+            while steps < max_steps and not converged:
+                self._cycle(dt, alpha, inv_mass, inv_inertia)
+                history[steps] = self._ratio
+                steps += 1
+                converged = self._ratio < ratio and self._relax is None
+                if steps % DETACH_CHECK_EVERY == 0:
+                    watch = self._mark_detached(watch, start, moved)
+                if stepping.tick(self.time, self._ratio):
+                    break
+        self._finish(stepping)
         result = self._report(converged, steps, ratio, history[:steps], start, moved)
         if not converged:
             warnings.warn(f"Model.solve: {result}", RuntimeWarning, stacklevel=2)
@@ -641,6 +658,22 @@ class Model:
     def histories(self):
         """dict name -> History of the recorded quantities."""
         return dict(self._histories)
+
+    def _show(self, progress, steps):
+        """Whether to show a bar: the call's choice, else the model's, else for long loops
+        on a terminal."""
+        choice = self.progress if progress is None else progress
+        if choice is None:
+            return None if steps >= PROGRESS_MIN_STEPS else False
+        return bool(choice)
+
+    def _finish(self, stepping):
+        """After a loop: keep the good state; a Ctrl-C becomes KeyboardInterrupt now that
+        the last step is complete."""
+        self._keep_good()
+        if stepping.interrupted:
+            raise KeyboardInterrupt(f"stopped by Ctrl-C after step {self.step} (t = "
+                                    f"{self.time:.6g} s); the model is intact and can be saved")
 
     def _check_histories(self):
         """Refuse to step while a history has no function (one loaded from a checkpoint),

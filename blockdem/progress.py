@@ -1,0 +1,71 @@
+"""Feedback while a long run or solve steps: a tqdm progress bar, and Ctrl-C that stops
+cleanly at the end of a step.
+
+Used by Model.run, Model.solve and Model.cycle around their loops; knows nothing of the
+model beyond what it is told each step.
+"""
+
+import signal
+import sys
+import threading
+
+from tqdm.auto import tqdm
+
+# Steps between updates of the bar (each update costs a few microseconds), and the
+# least time (s) between redraws.
+UPDATE_EVERY = 200
+MIN_INTERVAL = 0.2
+
+
+class Stepping:
+    """Context of one stepping loop.
+
+        with Stepping(total, "solve", show) as stepping:
+            for ...:
+                step()
+                if stepping.tick(model.time, model.ratio):
+                    break                      # Ctrl-C: the step just taken is complete
+
+    total: the number of steps, or None when unknown (a solve stops when it converges).
+    show: True, False, or None for "when standard error is a terminal".  After the
+    block, `interrupted` says whether Ctrl-C stopped the loop.
+    """
+
+    def __init__(self, total, what, show=None):
+        self.total, self.what = total, what
+        self.show = sys.stderr.isatty() if show is None else bool(show)
+        self.interrupted = False
+        self._count = 0
+        self._bar = None
+        self._previous = None
+
+    def __enter__(self):
+        if self.show:
+            self._bar = tqdm(total=self.total, desc=self.what, unit="step", leave=False,
+                             dynamic_ncols=True, mininterval=MIN_INTERVAL)
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._interrupt)
+        return self
+
+    def _interrupt(self, signum, frame):
+        if self.interrupted:                  # a second Ctrl-C: stop at once
+            raise KeyboardInterrupt
+        self.interrupted = True
+
+    def tick(self, time, ratio=None):
+        """Count one step; returns True when the loop should stop (Ctrl-C)."""
+        self._count += 1
+        if self._bar is not None and self._count % UPDATE_EVERY == 0:
+            self._bar.update(UPDATE_EVERY)
+            info = {"t": f"{time:.4g} s"}
+            if ratio is not None:
+                info["ratio"] = f"{ratio:.2e}"
+            self._bar.set_postfix(info, refresh=False)
+        return self.interrupted
+
+    def __exit__(self, *exc):
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        if self._bar is not None:
+            self._bar.close()
+        return False
