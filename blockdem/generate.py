@@ -18,6 +18,10 @@ from .errors import BlockdemError, GeometryError, MaterialError
 from .geometry import as_polygon
 
 _JITTER_KEYS = ("dip", "spacing", "trace", "gap")
+# Most joint lines of one set across a region, and most segments: beyond them the
+# blocks could never be built (a million slabs), so the set is refused, not tried.
+MAX_JOINT_LINES = 1_000_000
+MAX_JOINT_SEGMENTS = 1_000_000
 
 
 # --------------------------------------------------------------------------- shapes
@@ -174,6 +178,7 @@ class JointSet:
             if jd < 90 else 2 * reach
         lo = max(s.min() - tilt, -reach) - js
         hi = min(s.max() + tilt, reach) + js
+        self._check_count(hi - lo, 2.0 * reach)
         ks = np.arange(math.floor(lo / self.spacing), math.ceil(hi / self.spacing) + 1)
         pad = 1e-6 * (reach + np.ptp(corners) + 1.0)  # persistent lines overshoot the box
         out = []
@@ -194,6 +199,31 @@ class JointSet:
             foot = o + offset * nk
             out.append(np.stack([foot + t0[:, None] * dk, foot + t1[:, None] * dk], axis=1))
         return np.concatenate(out) if out else np.empty((0, 2, 2))
+
+    def _check_count(self, width, length):
+        """MaterialError if this set would put more than MAX_JOINT_LINES lines across a
+        band `width` (m) wide, or more than MAX_JOINT_SEGMENTS segments on lines up to
+        `length` (m) long: a spacing or trace far too fine for the region would otherwise
+        hang the generator or exhaust memory, long before any model could be built."""
+        lines = width / self.spacing + 2
+        if not lines <= MAX_JOINT_LINES:
+            raise MaterialError(
+                f"JointSet: spacing = {self.spacing:g} m gives {lines:.3g} joint lines across "
+                f"the region (at most {MAX_JOINT_LINES:g}); allowed: spacing >= "
+                f"{width / (MAX_JOINT_LINES - 2):.3g} m for this region")
+        if self.trace is None:
+            return
+        jt, jg = self.jitter[2:] if self.jitter is not None else (0.0, 0.0)
+        shortest = (self.trace - jt) + (self.gap - jg)
+        segments = lines * (length / shortest + 2)
+        if not segments <= MAX_JOINT_SEGMENTS:
+            least = lines * length / (MAX_JOINT_SEGMENTS - 2 * lines) if (
+                MAX_JOINT_SEGMENTS > 2 * lines) else math.inf
+            raise MaterialError(
+                f"JointSet: trace + gap = {self.trace + self.gap:g} m"
+                f"{' (less jitter)' if jt or jg else ''} gives {segments:.3g} joint segments "
+                f"across the region (at most {MAX_JOINT_SEGMENTS:g}); allowed: trace + gap >= "
+                f"{least:.3g} m for this region and spacing")
 
     def _along(self, k, tmin, tmax):
         """Start and end (m along the line from the foot of the origin) of the segments
@@ -283,7 +313,11 @@ def cut(region, joint_sets, outlines=(), min_area=None):
     grid = _grid(region)
     shapely.prepare(region)
     linework = [np.array([region.boundary], dtype=object)]
-    linework += [js.lines(region, clip=False) for js in joint_sets]
+    for i, js in enumerate(joint_sets):
+        try:
+            linework.append(js.lines(region, clip=False))
+        except MaterialError as e:
+            raise MaterialError(f"cut: joint_sets[{i}]: {e}") from None
     if rings:
         rings = np.array(rings, dtype=object)
         linework.append(rings[shapely.intersects(region, rings)])

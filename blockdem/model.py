@@ -7,6 +7,7 @@ fixing them, choosing the time step, and the three ways to advance (cycle, run, 
 """
 
 import math
+import time
 import warnings
 from dataclasses import dataclass, field
 
@@ -189,6 +190,8 @@ class Model:
         # energy ledger (J): work of gravity, of boundaries; dissipated by friction, local
         # damping, dashpots, breaking bonds; taken out by excavation; reference energy
         self._ledger = np.zeros(LEDGER_SIZE)
+        self._stage_times = {}      # seconds per stage of the cycle, when timing
+        self._clock = _no_clock
 
     # ---------------------------------------------------------------- building
     def add_block(self, vertices, rock=None, fixed=False, joint=None):
@@ -697,21 +700,25 @@ class Model:
     def _cycle(self, dt, alpha, inv_mass=None, inv_inertia=None):
         """One step of the distinct element cycle; inv_mass, inv_inertia replace the
         blocks' own for a mass-scaled static solve."""
-        b, table = self._blocks, self._table()
+        b, table, clock = self._blocks, self._table(), self._clock
         if inv_mass is None:
             inv_mass, inv_inertia = b.inv_mass, b.inv_inertia
         # 1. broad phase, when some block may have closed the skin since the last one
         if self._broad_stale or self._travel() > 0.375 * self._skin:
             self._broad_phase()
+        clock("broad")
         # 2. narrow phase: this step's contacts, continuing last step's histories
         self._narrow_phase()
         c = self._contacts
+        clock("narrow")
         # 3. contact laws
         deepest = coulomb(c.a, c.b, c.normal, c.point, c.gap, c.length, c.material, c.un0, c.us,
                           c.fn, c.fs, c.state, b.pos, b.vel, b.omega, b.inv_mass, b.radius, table,
                           dt, self.viscous, self._force_c, self._ledger)
+        clock("law")
         # 4. sum forces onto blocks
         gather_forces(c.a, c.b, c.point, self._force_c, b.pos, b.force, b.moment, self._load)
+        clock("sum")
         # 5. integrate motion
         ext_force, ext_moment = self._external_loads()
         worst, applied = integrate(b.pos, b.vel, b.angle, b.omega, b.force, b.moment,
@@ -723,6 +730,7 @@ class Model:
         self.time += dt
         self.step += 1
         b.flags &= ~int(BlockFlag.FRESH)
+        clock("integrate")
         # 6. checks
         self._ratio = worst / applied if applied > 0 else 0.0
         if not math.isfinite(worst):
@@ -737,6 +745,18 @@ class Model:
         for record in self._histories.values():
             if self.step % record.every == 0:
                 record.take(self)
+        clock("checks")
+
+    @property
+    def stage_times(self):
+        """dict stage -> seconds spent in it since `time_stages(True)` (broad, narrow,
+        law, sum, integrate, checks), for benchmarks; empty when not timing."""
+        return dict(self._stage_times)
+
+    def time_stages(self, on=True):
+        """Start (and reset) or stop timing the stages of the cycle (stage_times)."""
+        self._stage_times = {}
+        self._clock = _StageClock(self._stage_times) if on else _no_clock
 
     def _table(self):
         return joint_table(self.joints)
@@ -986,6 +1006,23 @@ class Model:
     def _restart_ledger(self):
         self._ledger[:] = 0.0
         self._ledger[LEDGER.index("reference")] = sum(self._kinetic_and_strain())
+
+
+def _no_clock(stage):
+    """The stage clock when nobody is timing: does nothing."""
+
+
+class _StageClock:
+    """Adds the time since its last call to the stage named in this call."""
+
+    def __init__(self, totals):
+        self.totals = totals
+        self.last = time.perf_counter()
+
+    def __call__(self, stage):
+        now = time.perf_counter()
+        self.totals[stage] = self.totals.get(stage, 0.0) + now - self.last
+        self.last = now
 
 
 def _coords(p):
