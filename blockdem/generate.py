@@ -278,8 +278,9 @@ def cut(region, joint_sets, outlines=(), min_area=None):
     `outlines` (excavations to come), as UDEC's generator does.
 
     region:     shapely Polygon (holes allowed) or a vertex list (m).
-    joint_sets: JointSet or sequence of them.
-    outlines:   shapely (Multi)Polygons or vertex lists whose boundaries become cuts.
+    joint_sets: JointSet or sequence of them (None: no joints).
+    outlines:   shapely (Multi)Polygons or vertex lists whose boundaries become cuts (a
+                single shapely geometry is taken as one outline).
     min_area:   faces smaller than this (m^2; default 1e-9 x region area) are slivers
                 from near-coincident cuts: each is merged into its largest neighbour
                 sharing an edge, so no area is lost (the joint between them goes).
@@ -294,10 +295,11 @@ def cut(region, joint_sets, outlines=(), min_area=None):
     through each hole, since a block is one simple polygon.
     """
     region = _region(region)
-    joint_sets = [joint_sets] if isinstance(joint_sets, JointSet) else list(joint_sets)
+    joint_sets = _sequence(joint_sets, JointSet, "joint_sets", MaterialError)
     for i, js in enumerate(joint_sets):
         if not isinstance(js, JointSet):
             raise MaterialError(f"cut: joint_sets[{i}] is a {type(js).__name__}, not a JointSet")
+    outlines = _sequence(outlines, shapely.Geometry, "outlines", GeometryError)
     rings = [part.boundary for i, o in enumerate(outlines)
              for part in shapely.get_parts(_outline(o, f"outlines[{i}]"))]
     area = region.area
@@ -486,6 +488,19 @@ def _areas_centroids(blocks):
 
 
 # ---------------------------------------------------------------------------- helpers
+
+def _sequence(items, single, name, error):
+    """`items` as a list: one `single` object alone or None (nothing) are taken too."""
+    if items is None:
+        return []
+    if isinstance(items, single):
+        return [items]
+    try:
+        return list(items)
+    except TypeError:
+        raise error(f"cut: {name} = {items!r} must be a list (or a single "
+                    f"{single.__name__})") from None
+
 
 def _region(region, name="region"):
     """A valid shapely Polygon from a Polygon or a vertex list; GeometryError otherwise."""

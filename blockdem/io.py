@@ -277,8 +277,8 @@ CHECKPOINT_FORMAT = 1
 # How save_model treats each attribute of a Model (vars(model)); the tests fail when
 # Model gains one that is not here, so a checkpoint can never silently drop state.
 CHECKPOINT_SAVED = ("gravity", "rounding", "joints", "damping", "viscous", "time", "step",
-                    "_blocks", "_contacts", "_pairs", "_broad_pos", "_broad_angle",
-                    "_broad_stale", "_skin", "_touch", "_user_dt", "_force_c",
+                    "_blocks", "_contacts", "_pairs", "_candidates", "_groups",
+                    "_relisted", "_broad_pos", "_broad_angle", "_broad_stale", "_skin", "_touch", "_user_dt", "_force_c",
                     "_load", "_ratio", "_histories", "_insitu", "_relax", "_ledger")
 # Not saved: `_good`, the rollback state of an unstable run; every entry point (cycle,
 # run, solve) renews it before stepping, and a loaded model starts with its own state.
@@ -288,8 +288,8 @@ CHECKPOINT_SKIPPED = ("_good", "progress", "_stage_times", "_clock")
 _MODEL_FLOATS = ("damping", "viscous", "time", "_skin", "_touch", "_ratio")
 # Arrays saved as they are; one a Model of this version lacks is left out, and one a
 # file lacks keeps the Model's default (a checkpoint from before it existed).
-_MODEL_ARRAYS = ("gravity", "_pairs", "_broad_pos", "_broad_angle", "_force_c", "_load",
-                 "_ledger")
+_MODEL_ARRAYS = ("gravity", "_pairs", "_candidates", "_groups", "_broad_pos", "_broad_angle",
+                 "_force_c", "_load", "_ledger")
 _MODEL_OPTIONAL = ("rounding", "_user_dt")     # float or None
 
 
@@ -349,6 +349,7 @@ def save_model(model, path):
             arrays[name] = np.float64(value)
     arrays["step"] = np.int64(model.step)
     arrays["_broad_stale"] = np.bool_(model._broad_stale)
+    arrays["_relisted"] = np.bool_(model._relisted)
     for joint in model.joints:
         meta["joints"].append({f.name: getattr(joint, f.name) for f in dc_fields(joint)})
     meta["insitu"] = model._insitu is not None
@@ -479,6 +480,8 @@ def _build_model(data, meta):
         setattr(model, name, float(data[name]) if meta[name] else None)
     model.step = int(data["step"])
     model._broad_stale = bool(data["_broad_stale"])
+    if "_relisted" in data:
+        model._relisted = bool(data["_relisted"])
     if meta["insitu"]:
         model._insitu = (data["insitu.stress"], data["insitu.gradient"],
                          float(data["insitu.datum"]))

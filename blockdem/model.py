@@ -16,8 +16,9 @@ import shapely
 
 from .boundary import contact_forces, side_edges, stress_at, traction_loads
 from .contact.broad import broad_phase, max_travel, update_bbox
-from .contact.narrow import narrow_phase, place_vertices
-from .contact.persist import contact_keys, key_width, match_contacts
+from .contact.narrow import corner_candidates, narrow_phase, place_vertices
+from .contact.persist import (carry_slots, compact, contact_keys, inherit, key_width,
+                              match_contacts)
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
 from .geometry import as_polygon
 from .integrate import SAFETY_FACTOR, integrate, mass_scaling, stable_dt
@@ -174,6 +175,9 @@ class Model:
         self._blocks = Blocks()
         self._contacts = Contacts()
         self._pairs = np.zeros((0, 2), dtype=np.int64)
+        self._candidates = np.zeros((0, 3), dtype=np.int64)   # corner a, block b, corner
+        self._groups = np.zeros((0, 2), dtype=np.int64)       # candidate range of each pair
+        self._relisted = True       # candidates listed anew since the last narrow phase
         self._broad_pos = np.zeros((0, 2))
         self._broad_angle = np.zeros(0)
         self._broad_stale = True
@@ -787,6 +791,12 @@ class Model:
         update_bbox(b.vert_world, b.core_world, b.radius, b.vert_start, b.flags,
                     0.5 * self._skin, b.bbox)
         self._pairs = broad_phase(b.bbox, b.flags)
+        # corners close enough to touch before the next broad phase: those within the
+        # skin (blocks travel at most 0.375 skin each in the meantime)
+        self._candidates, self._groups = corner_candidates(
+            self._pairs, b.vert_start, b.core_world, b.convex, b.radius, b.flags, b.bbox,
+            self._skin)
+        self._relisted = True
         self._broad_pos = b.pos.copy()
         self._broad_angle = b.angle.copy()
         self._broad_stale = False
@@ -794,30 +804,32 @@ class Model:
     def _narrow_phase(self):
         b, old = self._blocks, self._contacts
         tol = 0.25 * self._skin
-        ints, floats = narrow_phase(self._pairs, b.vert_start, b.core_world, b.vert_world,
-                                    b.convex, b.corner_length, b.radius, b.flags, b.bbox, tol)
-        new = Contacts(len(ints))
-        new.a, new.b, new.corner, new.feature, new.kind, new.sub = (ints[:, k].copy()
-                                                                    for k in range(6))
-        new.normal, new.point = floats[:, 0:2].copy(), floats[:, 2:4].copy()
-        new.gap, new.length = floats[:, 4].copy(), floats[:, 5].copy()
-        new.material = np.maximum(b.joint[new.a], b.joint[new.b])
-        width = key_width(b.vert_start)
-        source = match_contacts(
-            contact_keys(old.a, old.b, old.corner, old.sub, b.vert_start, b.n, width), old.point,
-            contact_keys(new.a, new.b, new.corner, new.sub, b.vert_start, b.n, width), new.point,
-            width, b.radius[new.a] + b.radius[new.b] + tol)
-        kept = source >= 0
-        for name in ("un0", "us", "fn", "fs", "state"):
-            getattr(new, name)[kept] = getattr(old, name)[source[kept]]
-        # a new contact that does not touch yet starts open; one that touches at a
-        # block's first step is an intact joint and takes the bond
-        born = ~kept
-        new.state[born & (new.gap > self._touch)] = int(ContactState.OPEN)
-        fresh = born & (((b.flags[new.a] | b.flags[new.b]) & int(BlockFlag.FRESH)) != 0)
+        ints, floats = narrow_phase(self._candidates, b.vert_start, b.core_world, b.vert_world,
+                                    b.convex, b.corner_length, b.radius, b.flags, tol)
+        new = Contacts()
+        (new.a, new.b, new.corner, new.feature, new.kind, new.sub, new.slot, new.material,
+         new.normal, new.point, new.gap, new.length) = compact(ints, floats, b.joint)
+        new.n = len(new.a)
+        reach = b.radius[new.a] + b.radius[new.b] + tol
+        if self._relisted:        # new candidates: find each contact by its key
+            width = key_width(b.vert_start)
+            source = match_contacts(
+                contact_keys(old.a, old.b, old.corner, old.sub, b.vert_start, b.n, width),
+                old.point,
+                contact_keys(new.a, new.b, new.corner, new.sub, b.vert_start, b.n, width),
+                new.point, width, reach)
+            self._relisted = False
+        else:                     # same candidates: a contact keeps its slot
+            source = carry_slots(old.slot, old.point, new.slot, new.point, self._groups, reach,
+                                 2 * len(self._candidates))
+        for name in ("un0", "us", "fn", "fs"):
+            setattr(new, name, np.empty(new.n))
+        new.state = np.empty(new.n, dtype=np.int64)
         table = self._table()
-        bondable = (table[new.material, 3] > 0) | (table[new.material, 4] > 0)
-        new.state[fresh & bondable & (new.gap <= self._touch)] = int(ContactState.BONDED)
+        inherit(source, old.un0, old.us, old.fn, old.fs, old.state, new.a, new.b, new.gap,
+                new.material, b.flags, (table[:, 3] > 0) | (table[:, 4] > 0), self._touch,
+                int(BlockFlag.FRESH), int(ContactState.OPEN), int(ContactState.BONDED),
+                new.un0, new.us, new.fn, new.fs, new.state)
         self._contacts = new
         if len(self._force_c) != new.n:
             self._force_c = np.zeros((new.n, 2))

@@ -136,6 +136,7 @@ class Contacts:
     feature: int64[n] vertex row of b's edge start (corner-edge) or corner (corner-corner)
     kind: int64[n] ContactKind         material: int64[n] joint material row
     sub: int64[n] 0, or 1 for a corner's second edge in a reflex corner of b
+    slot: int64[n] row of the contact in the narrow phase's output (2 x candidate + sub)
     normal, point: float64[n, 2]       unit normal (b -> a), contact point (m)
     gap, length: float64[n] (m)        separation (negative = overlap), contact length
     un0: float64[n] (m)                normal displacement added to the overlap: in situ
@@ -146,9 +147,9 @@ class Contacts:
     """
 
     FIELDS2 = ("normal", "point")
-    FIELDS1 = ("a", "b", "corner", "feature", "kind", "sub", "material", "gap", "length",
-               "un0", "us", "fn", "fs", "state")
-    INTS = ("a", "b", "corner", "feature", "kind", "sub", "material", "state")
+    FIELDS1 = ("a", "b", "corner", "feature", "kind", "sub", "slot", "material", "gap",
+               "length", "un0", "us", "fn", "fs", "state")
+    INTS = ("a", "b", "corner", "feature", "kind", "sub", "slot", "material", "state")
 
     def __init__(self, n=0):
         self.n = n

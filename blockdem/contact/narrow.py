@@ -14,7 +14,7 @@ shared segment, each carrying half its length.
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..state import BlockFlag, ContactKind
 
@@ -143,39 +143,33 @@ def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw):
 
 
 @njit(cache=True)
-def _corner_contacts(ia, ib, vert_start, core_world, vert_world, convex, corner_length,
-                     radius, flags, bbox, tol, slot, out_i, out_f):
-    """Contacts of every convex corner of block ia against block ib, written from row
-    `slot` of out_i (a, b, corner, feature, kind, sub) and out_f (nx, ny, px, py, gap,
-    length).  Returns the next free row.
-
-    A corner nested in a reflex corner of b touches both of its edges: the second edge
-    is a second contact (sub = 1), so each edge carries its own share of length."""
-    sa, ea = vert_start[ia], vert_start[ia + 1]
-    sb, eb = vert_start[ib], vert_start[ib + 1]
-    b_disc = (flags[ib] & _DISC) != 0
-    ra = radius[ia]
-    cw = core_world
-    for i in range(sa, ea):
-        if not convex[i]:
-            continue
-        cx, cy = cw[i, 0], cw[i, 1]
-        if (cx + ra < bbox[ib, 0] or cx - ra > bbox[ib, 2] or cy + ra < bbox[ib, 1]
-                or cy - ra > bbox[ib, 3]):
-            continue
-        kind, feature = _nearest(cx, cy, sb, eb, b_disc, cw)
-        slot = _touch(ia, ib, i, kind, feature, 0, vert_start, cw, vert_world, convex,
-                      corner_length, radius, flags, tol, slot, out_i, out_f)
-        if kind == _CE:
-            for second in (_prev(feature, sb, eb), _next(feature, sb, eb)):
-                reflex = feature if second != _next(feature, sb, eb) else second
-                if convex[reflex] or second == feature:
-                    continue
-                k = _next(second, sb, eb)
-                if _interior(_param(cx, cy, cw[second, 0], cw[second, 1], cw[k, 0], cw[k, 1])):
-                    slot = _touch(ia, ib, i, _CE, second, 1, vert_start, cw, vert_world, convex,
-                                  corner_length, radius, flags, tol, slot, out_i, out_f)
-    return slot
+def _separation(cx, cy, radii, kind, feature, sb, eb, b_disc, convex, cw):
+    """(gap, nx, ny) of corner centre c against `feature` of the core outline sb:eb:
+    gap = distance to the feature - radii, signed (negative when overlapping)."""
+    if kind == _CE:
+        k = _next(feature, sb, eb)
+        ex = cw[k, 0] - cw[feature, 0]
+        ey = cw[k, 1] - cw[feature, 1]
+        le = np.sqrt(ex * ex + ey * ey)
+        nx, ny = ey / le, -ex / le
+        return (cx - cw[feature, 0]) * nx + (cy - cw[feature, 1]) * ny - radii, nx, ny
+    dx = cx - cw[feature, 0]
+    dy = cy - cw[feature, 1]
+    d = np.sqrt(dx * dx + dy * dy)
+    inside = False
+    if not b_disc:
+        kp = _prev(feature, sb, eb)
+        kn = _next(feature, sb, eb)
+        s1 = _side(cx, cy, cw[kp, 0], cw[kp, 1], cw[feature, 0], cw[feature, 1])
+        s2 = _side(cx, cy, cw[feature, 0], cw[feature, 1], cw[kn, 0], cw[kn, 1])
+        inside = max(s1, s2) < 0.0 if convex[feature] else min(s1, s2) < 0.0
+    if d > 1e-300:
+        nx, ny = dx / d, dy / d
+    else:
+        nx, ny = 1.0, 0.0
+    if inside:
+        nx, ny, d = -nx, -ny, -d
+    return d - radii, nx, ny
 
 
 @njit(cache=True)
@@ -189,31 +183,7 @@ def _touch(ia, ib, i, kind, feature, sub, vert_start, cw, vert_world, convex, co
     b_disc = (flags[ib] & _DISC) != 0
     ra, rb = radius[ia], radius[ib]
     cx, cy = cw[i, 0], cw[i, 1]
-    if kind == _CE:
-        k = _next(feature, sb, eb)
-        ex = cw[k, 0] - cw[feature, 0]
-        ey = cw[k, 1] - cw[feature, 1]
-        le = np.sqrt(ex * ex + ey * ey)
-        nx, ny = ey / le, -ex / le
-        gap = (cx - cw[feature, 0]) * nx + (cy - cw[feature, 1]) * ny - ra - rb
-    else:
-        dx = cx - cw[feature, 0]
-        dy = cy - cw[feature, 1]
-        d = np.sqrt(dx * dx + dy * dy)
-        inside = False
-        if not b_disc:
-            kp = _prev(feature, sb, eb)
-            kn = _next(feature, sb, eb)
-            s1 = _side(cx, cy, cw[kp, 0], cw[kp, 1], cw[feature, 0], cw[feature, 1])
-            s2 = _side(cx, cy, cw[feature, 0], cw[feature, 1], cw[kn, 0], cw[kn, 1])
-            inside = max(s1, s2) < 0.0 if convex[feature] else min(s1, s2) < 0.0
-        if d > 1e-300:
-            nx, ny = dx / d, dy / d
-        else:
-            nx, ny = 1.0, 0.0
-        if inside:
-            nx, ny, d = -nx, -ny, -d
-        gap = d - ra - rb
+    gap, nx, ny = _separation(cx, cy, ra + rb, kind, feature, sb, eb, b_disc, convex, cw)
     if gap > tol:
         return slot
     if kind == _CE and _crossed(i, feature, cx, cy, ra + rb + tol, sa, ea, sb, eb, a_disc,
@@ -271,25 +241,86 @@ def _touch(ia, ib, i, kind, feature, sub, vert_start, cw, vert_world, convex, co
 
 
 @njit(cache=True)
-def narrow_phase(pairs, vert_start, core_world, vert_world, convex, corner_length, radius,
-                 flags, bbox, tol):
-    """All contacts with gap below `tol` (m) between the candidate pairs.
+def corner_candidates(pairs, vert_start, core_world, convex, radius, flags, bbox, reach):
+    """Corners that may touch the other block of their pair before the next broad phase:
+    every convex corner within `reach` (m) of the other block's outline.
 
-    pairs: int64[p, 2] block ids; vertex arrays as in state.Blocks.
-    Returns (ints int64[c, 6]: a, b, corner, feature, kind, sub;
-             floats float64[c, 6]: normal x, y, point x, y, gap, length).
+    pairs: int64[p, 2]; vertex arrays as in state.Blocks; bbox: float64[n, 4] (m) grown
+    boxes.  Returns (candidates int64[k, 3]: a, b, corner; groups int64[k, 2]: the range
+    of candidates of the same pair), grouped by pair.
     """
-    n_slots = 0
-    for p in range(len(pairs)):
-        i, j = pairs[p, 0], pairs[p, 1]
-        n_slots += 2 * (vert_start[i + 1] - vert_start[i] + vert_start[j + 1] - vert_start[j])
-    out_i = np.empty((n_slots, 6), dtype=np.int64)
-    out_f = np.empty((n_slots, 6))
-    slot = 0
-    for p in range(len(pairs)):
-        i, j = pairs[p, 0], pairs[p, 1]
-        slot = _corner_contacts(i, j, vert_start, core_world, vert_world, convex,
-                                corner_length, radius, flags, bbox, tol, slot, out_i, out_f)
-        slot = _corner_contacts(j, i, vert_start, core_world, vert_world, convex,
-                                corner_length, radius, flags, bbox, tol, slot, out_i, out_f)
-    return out_i[:slot], out_f[:slot]
+    cw = core_world
+    out = np.empty((0, 3), dtype=np.int64)
+    pair_of = np.empty(0, dtype=np.int64)
+    count = 0
+    for sweep in range(2):
+        if sweep == 1:
+            out = np.empty((count, 3), dtype=np.int64)
+            pair_of = np.empty(count, dtype=np.int64)
+            count = 0
+        for p in range(len(pairs)):
+            for ia, ib in ((pairs[p, 0], pairs[p, 1]), (pairs[p, 1], pairs[p, 0])):
+                sa, ea = vert_start[ia], vert_start[ia + 1]
+                sb, eb = vert_start[ib], vert_start[ib + 1]
+                b_disc = (flags[ib] & _DISC) != 0
+                slack = radius[ia] + reach
+                for i in range(sa, ea):
+                    if not convex[i]:
+                        continue
+                    cx, cy = cw[i, 0], cw[i, 1]
+                    if (cx + slack < bbox[ib, 0] or cx - slack > bbox[ib, 2]
+                            or cy + slack < bbox[ib, 1] or cy - slack > bbox[ib, 3]):
+                        continue
+                    kind, feature = _nearest(cx, cy, sb, eb, b_disc, cw)
+                    gap, nx, ny = _separation(cx, cy, radius[ia] + radius[ib], kind, feature,
+                                              sb, eb, b_disc, convex, cw)
+                    if gap <= reach:
+                        if sweep == 1:
+                            out[count, 0] = ia
+                            out[count, 1] = ib
+                            out[count, 2] = i
+                            pair_of[count] = p
+                        count += 1
+    groups = np.empty((count, 2), dtype=np.int64)
+    start = 0
+    for k in range(1, count + 1):
+        if k == count or pair_of[k] != pair_of[start]:
+            groups[start:k, 0] = start
+            groups[start:k, 1] = k
+            start = k
+    return out, groups
+
+
+@njit(cache=True, parallel=True)
+def narrow_phase(candidates, vert_start, core_world, vert_world, convex, corner_length, radius,
+                 flags, tol):
+    """This step's contacts of the candidate corners: gap below `tol` (m).
+
+    candidates: int64[k, 3] (a, b, corner) from corner_candidates.  Candidate k writes
+    rows 2k (its contact) and 2k + 1 (a second edge of a reflex corner of b); a row
+    without a contact keeps a = -1.  Returns (ints int64[2k, 6]: a, b, corner, feature,
+    kind, sub; floats float64[2k, 6]: normal x, y, point x, y, gap, length).
+    """
+    n = len(candidates)
+    out_i = np.full((2 * n, 6), -1, dtype=np.int64)
+    out_f = np.zeros((2 * n, 6))
+    cw = core_world
+    for k in prange(n):
+        ia, ib, i = candidates[k, 0], candidates[k, 1], candidates[k, 2]
+        sb, eb = vert_start[ib], vert_start[ib + 1]
+        cx, cy = cw[i, 0], cw[i, 1]
+        kind, feature = _nearest(cx, cy, sb, eb, (flags[ib] & _DISC) != 0, cw)
+        _touch(ia, ib, i, kind, feature, 0, vert_start, cw, vert_world, convex, corner_length,
+               radius, flags, tol, 2 * k, out_i, out_f)
+        if kind != _CE:
+            continue
+        # a corner nested in a reflex corner of b also touches that corner's other edge
+        for second in (_prev(feature, sb, eb), _next(feature, sb, eb)):
+            reflex = feature if second != _next(feature, sb, eb) else second
+            if convex[reflex] or second == feature:
+                continue
+            q = _next(second, sb, eb)
+            if _interior(_param(cx, cy, cw[second, 0], cw[second, 1], cw[q, 0], cw[q, 1])):
+                _touch(ia, ib, i, _CE, second, 1, vert_start, cw, vert_world, convex,
+                       corner_length, radius, flags, tol, 2 * k + 1, out_i, out_f)
+    return out_i, out_f

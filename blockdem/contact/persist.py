@@ -1,10 +1,12 @@
 """Contact lifecycle: which contacts of this step continue those of the last.
 
-Runs right after the narrow phase.  A contact is keyed by its block pair and its corner,
-so the shear history survives as a corner slides from one edge to the next or over a
-corner.  A contact whose key changed but that sits where a contact of the same pair sat
-last step (a flush corner handed from one block to the other) inherits that history too.
-Unmatched old contacts are gone; unmatched new ones are new.
+Runs right after the narrow phase.  Between two broad phases a contact is the row of
+its candidate corner (carry_slots: no search).  Across a broad phase, when the
+candidates are listed anew, a contact is keyed by its block pair and its corner
+(match_contacts), so the shear history survives as a corner slides from one edge to
+the next or over a corner.  Either way, a contact that is new but sits where a contact
+of the same pair sat last step (a flush corner handed from one block to the other)
+inherits that history too.  Unmatched old contacts are gone; unmatched new ones are new.
 """
 
 import numpy as np
@@ -73,3 +75,93 @@ def match_contacts(old_key, old_point, new_key, new_point, width, reach):
             source[c] = best
             claimed[best] = True
     return source
+
+
+@njit(cache=True)
+def carry_slots(old_slot, old_point, new_slot, new_point, groups, reach, n_slots):
+    """Row of the old contact each new contact continues, or -1, while the candidate
+    list is unchanged: the same slot, else the nearest unclaimed old contact of the same
+    pair within reach (m).
+
+    *_slot: int64[c] rows of narrow_phase's output; *_point: float64[c, 2] (m);
+    groups: int64[k, 2] candidate range of each candidate's pair; n_slots = 2k.
+    """
+    row_of = np.full(n_slots, -1, dtype=np.int64)
+    for r in range(len(old_slot)):
+        row_of[old_slot[r]] = r
+    claimed = np.zeros(len(old_slot), dtype=np.bool_)
+    source = np.full(len(new_slot), -1, dtype=np.int64)
+    for c in range(len(new_slot)):
+        r = row_of[new_slot[c]]
+        if r >= 0:
+            source[c] = r
+            claimed[r] = True
+    for c in range(len(new_slot)):
+        if source[c] >= 0:
+            continue
+        k = new_slot[c] // 2
+        best = -1
+        best_d2 = reach[c] * reach[c]
+        for s in range(2 * groups[k, 0], 2 * groups[k, 1]):
+            r = row_of[s]
+            if r < 0 or claimed[r]:
+                continue
+            d2 = (old_point[r, 0] - new_point[c, 0]) ** 2 + (old_point[r, 1] - new_point[c, 1]) ** 2
+            if d2 <= best_d2:
+                best, best_d2 = r, d2
+        if best >= 0:
+            source[c] = best
+            claimed[best] = True
+    return source
+
+
+@njit(cache=True)
+def compact(ints, floats, joint):
+    """The rows of narrow_phase's output that hold a contact, as contact arrays:
+    (a, b, corner, feature, kind, sub, slot, material, normal, point, gap, length);
+    material is the larger joint number of the two blocks (joint: int64[n])."""
+    n = 0
+    for r in range(len(ints)):
+        if ints[r, 0] >= 0:
+            n += 1
+    cols = np.empty((7, n), dtype=np.int64)
+    material = np.empty(n, dtype=np.int64)
+    normal = np.empty((n, 2))
+    point = np.empty((n, 2))
+    gap = np.empty(n)
+    length = np.empty(n)
+    c = 0
+    for r in range(len(ints)):
+        if ints[r, 0] < 0:
+            continue
+        for k in range(6):
+            cols[k, c] = ints[r, k]
+        cols[6, c] = r
+        material[c] = max(joint[ints[r, 0]], joint[ints[r, 1]])
+        normal[c, 0], normal[c, 1] = floats[r, 0], floats[r, 1]
+        point[c, 0], point[c, 1] = floats[r, 2], floats[r, 3]
+        gap[c], length[c] = floats[r, 4], floats[r, 5]
+        c += 1
+    return (cols[0].copy(), cols[1].copy(), cols[2].copy(), cols[3].copy(), cols[4].copy(),
+            cols[5].copy(), cols[6].copy(), material, normal, point, gap, length)
+
+
+@njit(cache=True)
+def inherit(source, old_un0, old_us, old_fn, old_fs, old_state, a, b, gap, material, flags,
+            bondable, touch, fresh_flag, open_flag, bonded_flag, un0, us, fn, fs, state):
+    """History of each new contact: its source's, or a new one.  A new contact that does
+    not touch yet (gap > touch, m) starts open; one that touches at a block's first step
+    (FRESH) is an intact joint and takes the bond if its material has one (bondable:
+    bool[materials])."""
+    for c in range(len(source)):
+        r = source[c]
+        if r >= 0:
+            un0[c], us[c], fn[c], fs[c], state[c] = (old_un0[r], old_us[r], old_fn[r],
+                                                     old_fs[r], old_state[r])
+            continue
+        un0[c] = us[c] = fn[c] = fs[c] = 0.0
+        state[c] = 0
+        if gap[c] > touch:
+            state[c] = open_flag
+        elif ((flags[a[c]] | flags[b[c]]) & fresh_flag) and bondable[material[c]]:
+            state[c] = bonded_flag
