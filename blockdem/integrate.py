@@ -12,7 +12,7 @@ energy to second order in dt.
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .state import BlockFlag
 
@@ -29,7 +29,7 @@ SAFETY_FACTOR = 0.5
 CONTACT_LENGTH_BOUND = 1.25
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass, inv_mass,
               inv_inertia, reach, flags, load, gravity, dt, alpha, energy):
     """Advance every block one step in place; returns (max unbalanced force (N), mean
@@ -52,14 +52,19 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
     worst = 0.0
     applied = 0.0
     n_free = 0
-    for i in range(len(flags)):
+    # reductions over the parallel loop, added to the ledger after it
+    gravity_work = 0.0
+    boundary_work = 0.0
+    damping_work = 0.0
+    broken = 0          # blocks with a non-finite position: the run blew up
+    for i in prange(len(flags)):
         f = flags[i]
         if f & _REMOVED:
             continue
         if f & _FIXED:
             # a moving fixed block does work on the blocks it pushes
-            energy[1] -= (force[i, 0] * vel[i, 0] + force[i, 1] * vel[i, 1]
-                          + moment[i] * omega[i]) * dt
+            boundary_work += -(force[i, 0] * vel[i, 0] + force[i, 1] * vel[i, 1]
+                               + moment[i] * omega[i]) * dt
             pos[i, 0] += vel[i, 0] * dt
             pos[i, 1] += vel[i, 1] * dt
             angle[i] += omega[i] * dt
@@ -74,30 +79,39 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
         if f & _HOLD_SPIN:
             m = 0.0
         if not (f & _DETACHED):
-            worst = max(worst, np.sqrt(fx * fx + fy * fy), abs(m) / reach[i])
+            worst = max(worst, max(np.sqrt(fx * fx + fy * fy), abs(m) / reach[i]))
             applied += load[i] + mass[i] * np.sqrt(gravity[0] ** 2 + gravity[1] ** 2) + np.sqrt(
                 ext_force[i, 0] ** 2 + ext_force[i, 1] ** 2)
             n_free += 1
-        dx = dy = dm = 0.0
+        dx = 0.0
+        dy = 0.0
+        dm = 0.0
         if alpha > 0.0:
             dx = -alpha * abs(fx) * np.sign(vel[i, 0])
             dy = -alpha * abs(fy) * np.sign(vel[i, 1])
             dm = -alpha * abs(m) * np.sign(omega[i])
-        v0x, v0y, w0 = vel[i, 0], vel[i, 1], omega[i]
+        v0x = vel[i, 0]
+        v0y = vel[i, 1]
+        w0 = omega[i]
         vel[i, 0] += (fx + dx) * inv_mass[i] * dt
         vel[i, 1] += (fy + dy) * inv_mass[i] * dt
         omega[i] += (m + dm) * inv_inertia[i] * dt
         ux = 0.5 * (v0x + vel[i, 0]) * dt
         uy = 0.5 * (v0y + vel[i, 1]) * dt
         ut = 0.5 * (w0 + omega[i]) * dt
-        energy[0] += mass[i] * (gravity[0] * ux + gravity[1] * uy)
-        energy[1] += ext_force[i, 0] * ux + ext_force[i, 1] * uy + ext_moment[i] * ut
-        energy[3] -= dx * ux + dy * uy + dm * ut
+        gravity_work += mass[i] * (gravity[0] * ux + gravity[1] * uy)
+        boundary_work += ext_force[i, 0] * ux + ext_force[i, 1] * uy + ext_moment[i] * ut
+        damping_work += -(dx * ux + dy * uy + dm * ut)
         pos[i, 0] += vel[i, 0] * dt
         pos[i, 1] += vel[i, 1] * dt
         angle[i] += omega[i] * dt
         if not (np.isfinite(pos[i, 0]) and np.isfinite(pos[i, 1]) and np.isfinite(angle[i])):
-            worst = np.inf
+            broken += 1
+    if broken:
+        worst = np.inf
+    energy[0] += gravity_work
+    energy[1] += boundary_work
+    energy[3] += damping_work
     if n_free == 0:
         return worst if not np.isfinite(worst) else 0.0, 0.0
     return worst, applied / n_free

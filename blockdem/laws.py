@@ -7,7 +7,7 @@ the contact forces into forces and moments on the blocks.
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .state import ContactState
 
@@ -22,7 +22,7 @@ _OPENED = int(ContactState.OPENED)
 OPENING_TOLERANCE = 1e-12
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
             pos, vel, omega, inv_mass, radius, table, dt, viscous, force_out, energy):
     """Coulomb slip law for every contact, in place.
@@ -49,9 +49,13 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
     """
     deepest = 0.0
     for c in range(len(a)):
+        deepest = max(deepest, -gap[c] / (radius[a[c]] + radius[b[c]]))
+    friction = 0.0      # reductions over the parallel loop, added to the ledger after it
+    bonds = 0.0
+    dashpots = 0.0
+    for c in prange(len(a)):
         ia = a[c]
         ib = b[c]
-        deepest = max(deepest, -gap[c] / (radius[ia] + radius[ib]))
         nx = normal[c, 0]
         ny = normal[c, 1]
         tx = -ny
@@ -78,7 +82,7 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
         if f_n < -tension and un0[c] - gap[c] < -OPENING_TOLERANCE:
             if bonded:
                 st = (st & ~_BONDED) | _BROKEN
-                energy[5] += 0.5 * (f_n * f_n / kn + fs[c] * fs[c] / ks)
+                bonds += 0.5 * (f_n * f_n / kn + fs[c] * fs[c] / ks)
             st |= _OPEN
             if not was_open:
                 st |= _OPENED
@@ -94,17 +98,17 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
                     peak = max(limit, 0.0)
                     limit = f_n * row[2]
                     # the shear spring unloads from the peak to the residual strength
-                    energy[5] += 0.5 * (peak * peak - max(limit, 0.0) ** 2) / ks
+                    bonds += 0.5 * (peak * peak - max(limit, 0.0) ** 2) / ks
                 limit = max(limit, 0.0)
                 # friction works over the plastic part of the shear increment
-                energy[2] += limit * (abs(f_s) - limit) / ks
+                friction += limit * (abs(f_s) - limit) / ks
                 f_s = limit if f_s > 0.0 else -limit
                 st |= _SLIP | _SLIPPED
                 if abs(us[c]) < row[6]:
                     dilation = abs(dus) * row[5]
                     un0[c] += dilation
                     # that share of the shear work lifts the joint instead of heating it
-                    energy[2] -= f_n * dilation
+                    friction += -f_n * dilation
         us[c] += dus
         fn[c] = f_n
         fs[c] = f_s
@@ -117,9 +121,12 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
             dn = -2.0 * viscous * np.sqrt(m_eff * kn) * (vn - dilation / dt)
             if not (st & _SLIP):  # a slipping joint dissipates by friction alone
                 ds = -2.0 * viscous * np.sqrt(m_eff * ks) * vs
-        energy[4] -= (dn * vn + ds * vs) * dt
+        dashpots += -(dn * vn + ds * vs) * dt
         force_out[c, 0] = (f_n + dn) * nx + (f_s + ds) * tx
         force_out[c, 1] = (f_n + dn) * ny + (f_s + ds) * ty
+    energy[2] += friction
+    energy[4] += dashpots
+    energy[5] += bonds
     return deepest
 
 

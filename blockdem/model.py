@@ -11,6 +11,7 @@ import time
 import warnings
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 import shapely
 
@@ -46,6 +47,8 @@ ENERGY_CREATED_LIMIT = 0.1
 ENERGY_CHECK_EVERY = 100
 # Area fraction of a block across an excavation outline that counts as straddling it.
 STRADDLE_FRACTION = 1e-3
+# Models with fewer live blocks step on one thread (see Model._thread_count).
+PARALLEL_MIN_BLOCKS = 2000
 # Loops shorter than this show no progress bar unless asked to.
 PROGRESS_MIN_STEPS = 2000
 # Steps between checks for blocks that fall or slide away.
@@ -169,6 +172,7 @@ class Model:
             raise BlockdemError(f"Model.joint must be a bd.Coulomb, got {type(joint).__name__}")
         self.damping = 0.0          # local damping fraction used by cycle()
         self.progress = None        # progress bars: True, False, None (long loops on a tty)
+        self.threads = None         # threads of the parallel kernels; None: by model size
         self.viscous = 0.0          # critical damping ratio of contact dashpots
         self.time = 0.0
         self.step = 0
@@ -385,7 +389,8 @@ class Model:
         dt = self.dt
         self._check_histories()
         self._keep_good()
-        with Stepping(steps, "cycle", self._show(progress, steps)) as stepping:
+        with Stepping(steps, "cycle", self._show(progress, steps),
+                      self._thread_count()) as stepping:
             for _ in range(steps):
                 self._cycle(dt, self.damping)
                 if stepping.tick(self.time):
@@ -410,7 +415,8 @@ class Model:
         self._check_histories()
         self._keep_good()
         try:
-            with Stepping(steps, "run", self._show(progress, steps)) as stepping:
+            with Stepping(steps, "run", self._show(progress, steps),
+                          self._thread_count()) as stepping:
                 for _ in range(steps):
                     self._cycle(dt, alpha)
                     if stepping.tick(self.time):
@@ -457,7 +463,8 @@ class Model:
         moved = self._moved_threshold() if moved is None else moved
         steps = 0
         converged = False
-        with Stepping(None, "solve", self._show(progress, max_steps)) as stepping:
+        with Stepping(None, "solve", self._show(progress, max_steps),
+                      self._thread_count()) as stepping:
             while steps < max_steps and not converged:
                 self._cycle(dt, alpha, inv_mass, inv_inertia)
                 history[steps] = self._ratio
@@ -665,6 +672,15 @@ class Model:
     def histories(self):
         """dict name -> History of the recorded quantities."""
         return dict(self._histories)
+
+    def _thread_count(self):
+        """Threads for the parallel kernels: the model's choice, else all of numba's for
+        models of PARALLEL_MIN_BLOCKS live blocks or more and one below (starting the
+        threads of a parallel loop costs more than a small model's whole step)."""
+        if self.threads is not None:
+            return max(1, min(int(self.threads), numba.config.NUMBA_NUM_THREADS))
+        live = int(np.count_nonzero((self._blocks.flags & int(BlockFlag.REMOVED)) == 0))
+        return numba.config.NUMBA_NUM_THREADS if live >= PARALLEL_MIN_BLOCKS else 1
 
     def _show(self, progress, steps):
         """Whether to show a bar: the call's choice, else the model's, else for long loops

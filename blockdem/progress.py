@@ -1,5 +1,5 @@
-"""Feedback while a long run or solve steps: a tqdm progress bar, and Ctrl-C that stops
-cleanly at the end of a step.
+"""The surroundings of a stepping loop: a tqdm progress bar, Ctrl-C that stops cleanly
+at the end of a step, and the number of threads the parallel kernels use.
 
 Used by Model.run, Model.solve and Model.cycle around their loops; knows nothing of the
 model beyond what it is told each step.
@@ -9,6 +9,7 @@ import signal
 import sys
 import threading
 
+import numba
 from tqdm.auto import tqdm
 
 # Steps between updates of the bar (each update costs a few microseconds), and the
@@ -27,12 +28,15 @@ class Stepping:
                     break                      # Ctrl-C: the step just taken is complete
 
     total: the number of steps, or None when unknown (a solve stops when it converges).
-    show: True, False, or None for "when standard error is a terminal".  After the
+    show: True, False, or None for "when standard error is a terminal".
+    threads: threads for the parallel kernels during the loop (None: leave as is).  After the
     block, `interrupted` says whether Ctrl-C stopped the loop.
     """
 
-    def __init__(self, total, what, show=None):
+    def __init__(self, total, what, show=None, threads=None):
         self.total, self.what = total, what
+        self.threads = threads
+        self._threads_before = None
         self.show = sys.stderr.isatty() if show is None else bool(show)
         self.interrupted = False
         self._count = 0
@@ -40,6 +44,9 @@ class Stepping:
         self._previous = None
 
     def __enter__(self):
+        if self.threads is not None:
+            self._threads_before = numba.get_num_threads()
+            numba.set_num_threads(self.threads)
         if self.show:
             self._bar = tqdm(total=self.total, desc=self.what, unit="step", leave=False,
                              dynamic_ncols=True, mininterval=MIN_INTERVAL)
@@ -64,6 +71,8 @@ class Stepping:
         return self.interrupted
 
     def __exit__(self, *exc):
+        if self._threads_before is not None:
+            numba.set_num_threads(self._threads_before)
         if self._previous is not None:
             signal.signal(signal.SIGINT, self._previous)
         if self._bar is not None:

@@ -30,13 +30,13 @@ PARALLEL_DEGREES = 10.0
 _COS_PARALLEL = np.cos(np.radians(PARALLEL_DEGREES))
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def place_vertices(pos, angle, vert_local, core_local, vert_start, vert_world, core_world):
     """World coordinates of polygon and core vertices (m), written in place.
 
     pos: float64[n, 2] (m); angle: float64[n] (rad); *_local, *_world: float64[m, 2] (m).
     """
-    for i in range(len(angle)):
+    for i in prange(len(angle)):
         c = np.cos(angle[i])
         s = np.sin(angle[i])
         for v in range(vert_start[i], vert_start[i + 1]):
