@@ -179,9 +179,11 @@ def rounded_core(v, radius):
     e_out = nxt - v
     n_in = np.column_stack([-e_in[:, 1], e_in[:, 0]]) / np.linalg.norm(e_in, axis=1)[:, None]
     n_out = np.column_stack([-e_out[:, 1], e_out[:, 0]]) / np.linalg.norm(e_out, axis=1)[:, None]
-    # inward normals of a counter-clockwise polygon; offset corner = v + r (n1+n2)/(1+n1.n2)
-    dot = np.einsum("ij,ij->i", n_in, n_out)
-    core = v + radius * (n_in + n_out) / (1.0 + dot)[:, None]
+    # inward normals of a counter-clockwise polygon; offset corner = v + r (n1+n2)/(1+n1.n2),
+    # written as 2 s / |s|^2 with s = n1 + n2 (1 + n1.n2 = |s|^2 / 2): at a needle corner
+    # n1.n2 rounds to -1, while s keeps its digits
+    s = n_in + n_out
+    core = v + radius * 2.0 * s / np.einsum("ij,ij->i", s, s)[:, None]
     limit = max_rounding(v) / 0.4
     if radius >= limit:
         lengths = np.linalg.norm(e_out, axis=1)
@@ -202,8 +204,12 @@ def max_rounding(v):
     e_in, e_out = v - prev, nxt - v
     ni = e_in / np.linalg.norm(e_in, axis=1)[:, None]
     no = e_out / np.linalg.norm(e_out, axis=1)[:, None]
-    # tangent length per unit radius = tan(turn/2) = |sin| / (1 + cos) of the turning angle
-    per_r = np.abs(_cross(ni, no)) / (1.0 + np.einsum("ij,ij->i", ni, no))
+    # tangent length per unit radius = tan(turn/2) = |sin| / (1 + cos) of the turning angle,
+    # or (1 - cos) / |sin| where cos < 0: a needle corner (turn near 180 degrees) has
+    # 1 + cos below round-off, while its sin, a cross product, keeps its digits
+    sin, cos = np.abs(_cross(ni, no)), np.einsum("ij,ij->i", ni, no)
+    with np.errstate(divide="ignore"):
+        per_r = np.where(cos >= 0, sin / (1.0 + cos), (1.0 - cos) / sin)
     per_r = np.maximum(per_r, 1e-12)
     lengths = np.linalg.norm(e_out, axis=1)
     return 0.4 * float(np.min(lengths / (per_r + np.roll(per_r, -1))))

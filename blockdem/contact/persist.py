@@ -62,19 +62,25 @@ def match_contacts(old_key, old_point, new_key, new_point, width, reach):
         pair = new_key[c] - new_key[c] % width
         first = np.searchsorted(sorted_key, pair)
         last = np.searchsorted(sorted_key, pair + width)
-        best = -1
-        best_d2 = reach[c] * reach[c]
-        for k in range(first, last):
-            o = order[k]
-            if claimed[o]:
-                continue
-            d2 = (old_point[o, 0] - new_point[c, 0]) ** 2 + (old_point[o, 1] - new_point[c, 1]) ** 2
-            if d2 <= best_d2:
-                best, best_d2 = o, d2
-        if best >= 0:
-            source[c] = best
-            claimed[best] = True
+        source[c] = _claim_nearest(order[first:last], claimed, old_point, new_point[c], reach[c])
     return source
+
+
+@njit(cache=True)
+def _claim_nearest(rows, claimed, old_point, point, reach):
+    """Claim and return the nearest unclaimed old contact among `rows` (-1 entries are
+    skipped) within `reach` (m) of `point`, or -1."""
+    best = -1
+    best_d2 = reach * reach
+    for r in rows:
+        if r < 0 or claimed[r]:
+            continue
+        d2 = (old_point[r, 0] - point[0]) ** 2 + (old_point[r, 1] - point[1]) ** 2
+        if d2 <= best_d2:
+            best, best_d2 = r, d2
+    if best >= 0:
+        claimed[best] = True
+    return best
 
 
 @njit(cache=True)
@@ -100,18 +106,8 @@ def carry_slots(old_slot, old_point, new_slot, new_point, groups, reach, n_slots
         if source[c] >= 0:
             continue
         k = new_slot[c] // 2
-        best = -1
-        best_d2 = reach[c] * reach[c]
-        for s in range(2 * groups[k, 0], 2 * groups[k, 1]):
-            r = row_of[s]
-            if r < 0 or claimed[r]:
-                continue
-            d2 = (old_point[r, 0] - new_point[c, 0]) ** 2 + (old_point[r, 1] - new_point[c, 1]) ** 2
-            if d2 <= best_d2:
-                best, best_d2 = r, d2
-        if best >= 0:
-            source[c] = best
-            claimed[best] = True
+        source[c] = _claim_nearest(row_of[2 * groups[k, 0]:2 * groups[k, 1]], claimed, old_point,
+                                   new_point[c], reach[c])
     return source
 
 
