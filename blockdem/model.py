@@ -29,8 +29,9 @@ from .progress import Stepping
 from .stress import block_stress
 from .state import BlockFlag, Blocks, Contacts, ContactState, disc_rows, polygon_rows
 
-# Overlap below this fraction of the smaller block's area is a shared edge, not overlap.
-OVERLAP_AREA_FRACTION = 1e-9
+# Blocks may overlap by this fraction of the median block size (round-off of shared
+# edges) before add_block calls it an overlap.
+OVERLAP_TOLERANCE = 1e-6
 # Verlet skin of the broad phase, as a fraction of the median block size.
 SKIN_FRACTION = 0.1
 # Gap (fraction of the median block size) below which blocks count as touching.
@@ -225,8 +226,9 @@ class Model:
         c = np.asarray(center, dtype=float)
         if c.shape != (2,) or not np.isfinite(c).all():
             raise GeometryError(f"disc {self._blocks.n}: centre must be two finite numbers")
-        if not (math.isfinite(radius) and radius > 0):
+        if not (math.isfinite(_real(radius)) and _real(radius) > 0):
             raise GeometryError(f"disc {self._blocks.n}: radius = {radius!r} must be > 0 (m)")
+        radius = float(radius)
         self._check_overlap([shapely.Point(c).buffer(radius, 32)], self._blocks.n)
         rows = disc_rows([c], [radius], rock.density, self._joint_index(joint), fixed)
         return int(self._append(rows)[0])
@@ -282,26 +284,29 @@ class Model:
 
     def _check_overlap(self, shapes, first):
         """Raise OverlapError naming both ids if a new shape overlaps another new one or a
-        live block of the model."""
+        live block of the model by more than OVERLAP_TOLERANCE of the median block size.
+
+        Each outline is shrunk by that tolerance and the shrunk ones must not meet: blocks
+        that share an edge (up to round-off) pass, real overlaps do not.  The test runs
+        about a common origin, so mine coordinates (x ~ 5e5 m) keep their digits."""
         old = self._outlines()
-        everything = list(old.values()) + shapes
+        everything = np.asarray(list(old.values()) + list(shapes), dtype=object)
         names = list(old.keys()) + list(range(first, first + len(shapes)))
-        tree = shapely.STRtree(everything)
         n_old = len(old)
-        i_new, j = tree.query(shapes, predicate="intersects")
+        if len(everything) < 2:
+            return
+        origin = shapely.bounds(everything[n_old:]).min(axis=0)[:2]
+        local = shapely.transform(everything, lambda xy: xy - origin)
+        tol = OVERLAP_TOLERANCE * float(np.median(np.sqrt(shapely.area(local))))
+        shrunk = shapely.buffer(local, -tol, join_style="mitre")
+        i_new, j = shapely.STRtree(shrunk).query(shrunk[n_old:], predicate="intersects")
         i = i_new + n_old
         keep = j < i
-        i, j = i[keep], j[keep]
-        if not len(i):
-            return
-        everything = np.asarray(everything, dtype=object)
-        common = shapely.area(shapely.intersection(everything[i], everything[j]))
-        smaller = np.minimum(shapely.area(everything[i]), shapely.area(everything[j]))
-        bad = np.flatnonzero(common > OVERLAP_AREA_FRACTION * smaller)
-        if bad.size:
-            k = bad[0]
-            raise OverlapError(f"block {names[i[k]]} overlaps block {names[j[k]]} "
-                               f"(common area {common[k]:.3g} m^2)")
+        if keep.any():
+            i, j = i[keep][0], j[keep][0]
+            common = shapely.area(shapely.intersection(local[i], local[j]))
+            raise OverlapError(f"block {names[i]} overlaps block {names[j]} "
+                               f"(common area {common:.3g} m^2)")
 
     def _outlines(self):
         """Shapely outlines of the live blocks where they are now, by id."""
@@ -371,8 +376,9 @@ class Model:
         if value is None:
             self._user_dt = None
             return
-        if not (math.isfinite(value) and value > 0):
+        if not (math.isfinite(_real(value)) and _real(value) > 0):
             raise TimeStepError(f"time step {value!r} s must be > 0")
+        value = float(value)
         if value > self.dt_limit:
             raise TimeStepError(f"time step {value:.4g} s is above the stable limit "
                                 f"{self.dt_limit:.4g} s (default {SAFETY_FACTOR} x limit = "
@@ -383,9 +389,9 @@ class Model:
     def cycle(self, steps, progress=None):
         """Take `steps` plain steps with the model's current damping settings.
         progress: show a progress bar (None: when standard error is a terminal)."""
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
+            raise BlockdemError(f"cycle(steps={steps!r}) needs a whole number of steps >= 0")
         steps = int(steps)
-        if steps < 0:
-            raise BlockdemError(f"cycle(steps={steps}) needs steps >= 0")
         dt = self.dt
         self._check_histories()
         self._keep_good()
@@ -403,8 +409,9 @@ class Model:
         shortened slightly so that the run ends exactly at `time`.  progress: show a
         progress bar (None: when standard error is a terminal).  Ctrl-C stops at the end
         of a step with the model intact (then KeyboardInterrupt is raised)."""
-        if not (math.isfinite(time) and time > 0):
+        if not (math.isfinite(_real(time)) and _real(time) > 0):
             raise TimeStepError(f"run(time={time!r}) needs a time > 0 (s)")
+        time = float(time)
         dt = self.dt
         steps = max(1, math.ceil(time / dt - 1e-9))
         dt = time / steps
@@ -443,7 +450,7 @@ class Model:
         progress: show a progress bar with the ratio (None: when standard error is a
         terminal); Ctrl-C stops at the end of a step, model intact (KeyboardInterrupt).
         """
-        if not (math.isfinite(ratio) and ratio > 0):
+        if not (math.isfinite(_real(ratio)) and _real(ratio) > 0):
             raise BlockdemError(f"solve(ratio={ratio!r}) needs a ratio > 0")
         alpha = _fraction("damping", damping)
         b = self._blocks
@@ -600,7 +607,13 @@ class Model:
         linearly to zero (stress relaxation), instead of vanishing at once: a sudden
         removal sends a stress wave that can kick small blocks loose, which a real,
         advancing excavation does not.  The next solve() runs at least that long."""
-        region = shape if isinstance(shape, shapely.Geometry) else shapely.Polygon(shape)
+        if isinstance(shape, shapely.Geometry):
+            region = shape
+            if not (shapely.is_valid(region) and np.isfinite(shapely.get_coordinates(region)).all()):
+                raise GeometryError(f"excavate: the outline is not a valid polygon "
+                                    f"({shapely.is_valid_reason(region)})")
+        else:
+            region = shapely.Polygon(as_polygon(shape, name="excavate outline"))
         outlines = self._outlines()
         ids = np.array(list(outlines.keys()), dtype=np.int64)
         polys = np.array(list(outlines.values()), dtype=object)
@@ -617,9 +630,10 @@ class Model:
         gone = ids[inside > fraction]
         if not len(gone):
             warnings.warn("excavate: the region removes no block", RuntimeWarning, stacklevel=2)
-        if relax and len(gone):
-            self._start_relaxation(gone, int(relax))
-        self.remove(gone)
+        if len(gone):
+            if relax:
+                self._start_relaxation(gone, int(relax))
+            self.remove(gone)
         return gone
 
     def _start_relaxation(self, gone, steps):
@@ -1060,7 +1074,16 @@ def _coords(p):
     return p
 
 
+def _real(value):
+    """value as a float, or nan when it is not a real number (so checks reject it)."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
 def _fraction(name, value):
+    value = _real(value)
     if not (math.isfinite(value) and 0.0 <= value < 1.0):
         raise BlockdemError(f"{name} = {value!r} must be in [0, 1)")
     return float(value)
