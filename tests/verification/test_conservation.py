@@ -7,7 +7,6 @@ linear and angular momentum are conserved to round-off, and the linear springs r
 the kinetic energy they stored (to O(dt^2)).
 """
 
-import math
 
 import numpy as np
 import pytest
