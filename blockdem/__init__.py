@@ -5,13 +5,19 @@
     model.add_blocks(bd.cut(bd.box(0, 0, 10, 10), [bd.JointSet(dip=30, spacing=1.0)]))
 """
 
-from .errors import (BlockdemError, GeometryError, InstabilityError, MaterialError,
-                     OverlapError, TimeStepError)
-from .generate import JointSet, box, circle, cut, horseshoe
-from .materials import Coulomb, Rock
-from .model import ContactTable, History, Model, SolveResult
-from .plot import plot, plot_history, save_figure
-from .state import ContactKind, ContactState
+import os
+
+# numba's OpenMP threads spin while they wait; on a laptop or a shared 2-core machine
+# that steals the core the other thread needs (2 threads ran 10x slower than 1 here).
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+from .errors import (BlockdemError, GeometryError, InstabilityError,  # noqa: E402
+                     MaterialError, OverlapError, TimeStepError)
+from .generate import JointSet, box, circle, cut, horseshoe  # noqa: E402
+from .materials import Coulomb, Rock  # noqa: E402
+from .model import ContactTable, History, Model, SolveResult  # noqa: E402
+from .plot import plot, plot_history, save_figure  # noqa: E402
+from .state import ContactKind, ContactState  # noqa: E402
 
 __version__ = "0.1.0"
 

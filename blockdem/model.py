@@ -183,6 +183,7 @@ class Model:
         self._candidates = np.zeros((0, 3), dtype=np.int64)   # corner a, block b, corner
         self._groups = np.zeros((0, 2), dtype=np.int64)       # candidate range of each pair
         self._relisted = True       # candidates listed anew since the last narrow phase
+        self._narrow_out = (np.empty((0, 6), dtype=np.int64), np.empty((0, 6)))  # reused
         self._broad_pos = np.zeros((0, 2))
         self._broad_angle = np.zeros(0)
         self._broad_stale = True
@@ -827,6 +828,8 @@ class Model:
             self._pairs, b.vert_start, b.core_world, b.convex, b.radius, b.flags, b.bbox,
             self._skin)
         self._relisted = True
+        self._narrow_out = (np.empty((2 * len(self._candidates), 6), dtype=np.int64),
+                            np.empty((2 * len(self._candidates), 6)))
         self._broad_pos = b.pos.copy()
         self._broad_angle = b.angle.copy()
         self._broad_stale = False
@@ -834,8 +837,9 @@ class Model:
     def _narrow_phase(self):
         b, old = self._blocks, self._contacts
         tol = 0.25 * self._skin
-        ints, floats = narrow_phase(self._candidates, b.vert_start, b.core_world, b.vert_world,
-                                    b.convex, b.corner_length, b.radius, b.flags, tol)
+        ints, floats = self._narrow_out
+        narrow_phase(self._candidates, b.vert_start, b.core_world, b.vert_world, b.convex,
+                     b.corner_length, b.radius, b.flags, tol, ints, floats)
         new = Contacts()
         (new.a, new.b, new.corner, new.feature, new.kind, new.sub, new.slot, new.material,
          new.normal, new.point, new.gap, new.length) = compact(ints, floats, b.joint)

@@ -293,19 +293,20 @@ def corner_candidates(pairs, vert_start, core_world, convex, radius, flags, bbox
 
 @njit(cache=True, parallel=True)
 def narrow_phase(candidates, vert_start, core_world, vert_world, convex, corner_length, radius,
-                 flags, tol):
-    """This step's contacts of the candidate corners: gap below `tol` (m).
+                 flags, tol, out_i, out_f):
+    """This step's contacts of the candidate corners: gap below `tol` (m), written into
+    out_i int64[2k, 6] (a, b, corner, feature, kind, sub) and out_f float64[2k, 6]
+    (normal x, y, point x, y, gap, length), reused from step to step.
 
     candidates: int64[k, 3] (a, b, corner) from corner_candidates.  Candidate k writes
     rows 2k (its contact) and 2k + 1 (a second edge of a reflex corner of b); a row
-    without a contact keeps a = -1.  Returns (ints int64[2k, 6]: a, b, corner, feature,
-    kind, sub; floats float64[2k, 6]: normal x, y, point x, y, gap, length).
+    without a contact has a = -1.
     """
     n = len(candidates)
-    out_i = np.full((2 * n, 6), -1, dtype=np.int64)
-    out_f = np.zeros((2 * n, 6))
     cw = core_world
     for k in prange(n):
+        out_i[2 * k, 0] = -1
+        out_i[2 * k + 1, 0] = -1
         ia, ib, i = candidates[k, 0], candidates[k, 1], candidates[k, 2]
         sb, eb = vert_start[ib], vert_start[ib + 1]
         cx, cy = cw[i, 0], cw[i, 1]
@@ -323,4 +324,3 @@ def narrow_phase(candidates, vert_start, core_world, vert_world, convex, corner_
             if _interior(_param(cx, cy, cw[second, 0], cw[second, 1], cw[q, 0], cw[q, 1])):
                 _touch(ia, ib, i, _CE, second, 1, vert_start, cw, vert_world, convex,
                        corner_length, radius, flags, tol, 2 * k + 1, out_i, out_f)
-    return out_i, out_f
