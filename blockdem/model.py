@@ -828,8 +828,6 @@ class Model:
             self._pairs, b.vert_start, b.core_world, b.convex, b.radius, b.flags, b.bbox,
             self._skin)
         self._relisted = True
-        self._narrow_out = (np.empty((2 * len(self._candidates), 6), dtype=np.int64),
-                            np.empty((2 * len(self._candidates), 6)))
         self._broad_pos = b.pos.copy()
         self._broad_angle = b.angle.copy()
         self._broad_stale = False
@@ -838,6 +836,10 @@ class Model:
         b, old = self._blocks, self._contacts
         tol = 0.25 * self._skin
         ints, floats = self._narrow_out
+        if len(ints) != 2 * len(self._candidates):     # the candidates were listed anew
+            ints = np.empty((2 * len(self._candidates), 6), dtype=np.int64)
+            floats = np.empty((2 * len(self._candidates), 6))
+            self._narrow_out = (ints, floats)
         narrow_phase(self._candidates, b.vert_start, b.core_world, b.vert_world, b.convex,
                      b.corner_length, b.radius, b.flags, tol, ints, floats)
         new = Contacts()
