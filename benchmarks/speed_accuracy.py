@@ -1,0 +1,319 @@
+"""Speed against accuracy: error against run time as the method's parameters vary.
+
+Two cases (SPEC section 5), one parameter varied at a time from blockdem's defaults:
+
+    sliding  a 1 m block on a 20 deg joint, gravity tilted by 30 deg, run for 1 s;
+             error of x(1 s) against g (sin theta - cos theta tan phi) / 2.
+             Varied: time step (fraction of dt_limit, 0.05 .. 1.0 and above, where it
+             is refused), joint stiffness kn = ks (1e8 .. 1e12 Pa/m), corner rounding
+             (1e-4 .. 0.2 m), local damping of run() (0 .. 0.5).
+    tunnel   the tunnel example (tiny, friction 55 deg, k0 1.2): static solve, excavate
+             the top heading (relax=2000), solve; error of the crown settlement caused
+             by the heading against a reference solve (no mass scaling, dt = 0.1 x
+             dt_limit, ratio 1e-6).  Varied: time step without mass scaling (fraction
+             of dt_limit), local damping of solve() (0.5 .. 0.95), joint stiffness
+             (kn, with ks = kn / 10), rounding.
+
+Defaults are marked (dt = 0.5 x limit, run undamped, solve damped 0.8 with mass
+scaling, rounding 2 % of the block size, kn = 1e10 for the sliding block and the
+example's 2e10 for the tunnel); failures too: a time step refused (TimeStepError), a run
+that went unstable (InstabilityError), a solve that hit its step cap, or an error above
+100 %.
+
+    python benchmarks/speed_accuracy.py            # full set, a few minutes
+    python benchmarks/speed_accuracy.py --quick    # a few points of each case
+
+Writes benchmarks/results/speed_accuracy.json and speed_accuracy.png and prints one
+summary line.  Wall times are measured, never checked.
+"""
+
+import argparse
+import json
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import blockdem as bd
+import scenes
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results"
+sys.path.insert(0, str(HERE.parent / "examples" / "tunnel"))
+import tunnel  # noqa: E402  (the example is a script folder, not a package)
+
+FAILED_ERROR = 1.0           # an error above this (100 %) counts as a failed method
+SLIDE_TIME = 1.0             # s of sliding
+
+# (parameter, values, the default value); None in a value list is blockdem's default
+SLIDING = {
+    "dt fraction": ([0.05, 0.1, 0.2, 0.5, 0.8, 1.0, 1.05, 1.5], 0.5),
+    "stiffness (Pa/m)": ([1e8, 1e9, 1e10, 1e11, 1e12], 1e10),
+    "rounding (m)": ([1e-4, 1e-3, 0.005, None, 0.05, 0.1, 0.2], None),
+    "damping": ([0.0, 0.05, 0.1, 0.2, 0.5], 0.0),
+}
+SLIDING_QUICK = {
+    "dt fraction": ([0.5, 1.0, 1.5], 0.5),
+    "stiffness (Pa/m)": ([1e8, 1e10], 1e10),
+    "rounding (m)": ([None, 0.2], None),
+    "damping": ([0.0, 0.2], 0.0),
+}
+TUNNEL_SIZE, TUNNEL_FRICTION, TUNNEL_K0 = "tiny", 55.0, 1.2
+TUNNEL_KN = 2e10             # the example's joint stiffness (ks = kn / 10)
+TUNNEL_RATIO = 1e-5          # solve's target ratio, as in the example
+REFERENCE = {"dt fraction": 0.1, "ratio": 1e-6}
+REFERENCE_QUICK = {"dt fraction": 0.5, "ratio": 1e-6}   # a cheaper one for smoke tests
+TUNNEL = {
+    "dt fraction, no mass scaling": ([0.2, 0.5, 0.8, 1.0, 1.2], 0.5),
+    "solve damping": ([0.5, 0.6, 0.7, 0.8, 0.9, 0.95], 0.8),
+    "stiffness kn (Pa/m)": ([2e9, 5e9, 1e10, 2e10, 5e10, 2e11], 2e10),
+    "rounding (m)": ([0.005, 0.01, 0.02, None, 0.1, 0.2], None),
+}
+TUNNEL_QUICK = {
+    "dt fraction, no mass scaling": ([1.0, 1.2], 0.5),
+    "solve damping": ([0.8, 0.95], 0.8),
+    "stiffness kn (Pa/m)": ([5e10], 2e10),
+    "rounding (m)": ([0.2], None),
+}
+MAX_STEPS = 100_000          # step cap of each tunnel solve
+
+
+# ---------------------------------------------------------------- sliding block
+def sliding_point(param, value):
+    """One run of the sliding block with `param` set to `value`; returns a dict."""
+    kn = value if param.startswith("stiffness") else 1e10
+    rounding = value if param.startswith("rounding") else None
+    model, block = scenes.incline_model(kn=kn, rounding=rounding)
+    model.progress = False
+    damping = value if param == "damping" else None
+    point = {"parameter": param, "value": value, "dt_limit": model.dt_limit}
+    start = model.position[block, 0]
+    steps0 = model.step
+    t0 = time.perf_counter()
+    try:
+        if param == "dt fraction":
+            model.dt = value * model.dt_limit
+        point["dt"] = model.dt
+        model.run(time=SLIDE_TIME, damping=damping)
+    except bd.TimeStepError as e:
+        return dict(point, status="refused", message=str(e), wall_s=time.perf_counter() - t0)
+    except bd.InstabilityError as e:
+        return dict(point, status="unstable", message=str(e), wall_s=time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    exact = scenes.incline_exact(SLIDE_TIME)
+    x = model.position[block, 0] - start
+    error = abs(x - exact) / exact
+    return dict(point, status="ok" if error <= FAILED_ERROR else "error > 100 %", wall_s=wall,
+                steps=model.step - steps0, x=x, exact=exact, error=error)
+
+
+# ---------------------------------------------------------------- tunnel
+class _Overrides:
+    """Stands in for blockdem inside the tunnel example's build(), which has no
+    stiffness or rounding argument: bd.Model gets `rounding`, bd.Coulomb the joint
+    stiffness kn (ks scaled with it).  Everything else is blockdem's own."""
+
+    def __init__(self, kn=None, rounding=None):
+        self.kn, self.rounding = kn, rounding
+
+    def __getattr__(self, name):
+        return getattr(bd, name)
+
+    def Model(self, *args, **kwargs):
+        kwargs.setdefault("rounding", self.rounding)
+        return bd.Model(*args, **kwargs)
+
+    def Coulomb(self, **kwargs):
+        if self.kn is not None:
+            scale = self.kn / kwargs["kn"]
+            kwargs.update(kn=self.kn, ks=kwargs["ks"] * scale)
+        return bd.Coulomb(**kwargs)
+
+
+def tunnel_build(kn=None, rounding=None):
+    tunnel.bd = _Overrides(kn, rounding)
+    try:
+        return tunnel.build(TUNNEL_SIZE, TUNNEL_FRICTION, TUNNEL_K0)
+    finally:
+        tunnel.bd = bd
+
+
+def tunnel_point(param, value, reference=None):
+    """Build, solve, excavate the heading, solve: the crown settlement due to the heading
+    (m) and the time of the two solves.  Returns a dict."""
+    kn = value if param.startswith("stiffness") else None
+    rounding = value if param.startswith("rounding") else None
+    t0 = time.perf_counter()
+    model, heading, _ = tunnel_build(kn, rounding)
+    model.progress = False
+    point = {"parameter": param, "value": value, "blocks": int(model.n_blocks),
+             "build_s": time.perf_counter() - t0, "dt_limit": model.dt_limit}
+    options = {"ratio": reference["ratio"] if reference else TUNNEL_RATIO, "max_steps": MAX_STEPS}
+    if param == "solve damping":
+        options["damping"] = value
+    roof = tunnel.crown(model, heading)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            if param.startswith("dt fraction"):
+                options["scaling"] = False
+                model.dt = value * model.dt_limit
+                point["dt"] = model.dt
+            first = model.solve(**options)
+            y0 = model.position[roof, 1]
+            model.excavate(heading, relax=tunnel.RELAX_STEPS)
+            second = model.solve(**options)
+        except bd.TimeStepError as e:
+            return dict(point, status="refused", message=str(e), wall_s=time.perf_counter() - t0)
+        except bd.InstabilityError as e:
+            return dict(point, status="unstable", message=str(e), wall_s=time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    settlement = y0 - model.position[roof, 1]
+    converged = first.converged and second.converged
+    return dict(point, status="ok" if converged else "not converged", wall_s=wall,
+                steps=first.steps + second.steps, settlement=settlement,
+                stable=bool(second.stable), warnings=sorted({str(w.message)[:120] for w in caught}))
+
+
+# ---------------------------------------------------------------- driver
+def sweep(table, run_point):
+    points = []
+    for param, (values, default) in table.items():
+        for value in values:
+            point = run_point(param, value)
+            point["default"] = value == default
+            points.append(point)
+            _show(point)
+    return points
+
+
+def _show(p):
+    value = "default" if p["value"] is None else f"{p['value']:g}"
+    text = f"  {p['parameter']:<30} {value:>8}: {p['status']:<13} {p['wall_s']:8.3f} s"
+    if "error" in p:
+        text += f"  error {p['error']:.3g}"
+    print(text, file=sys.stderr, flush=True)
+
+
+def plot(sliding, tunnel_points, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+
+    markers = ["o", "s", "^", "D", "v", "P"]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 6.2))
+    for ax, (title, points) in zip(axes, (("block sliding on an incline, x(1 s)", sliding),
+                                          ("tunnel crown settlement (heading)", tunnel_points))):
+        params = list(dict.fromkeys(p["parameter"] for p in points))
+        stacked = {}                # failures drawn at one place, to stack their labels
+        good = [p for p in points if "error" in p]
+        walls = [p["wall_s"] for p in good] or [1e-3]
+        left = min(walls) / 3.0
+        top = max(3.0, max(p["error"] for p in good) * 2) if good else 3.0
+        for k, param in enumerate(params):
+            mine = [p for p in points if p["parameter"] == param]
+            ok = [p for p in mine if p["status"] == "ok"]
+            line = ax.plot([p["wall_s"] for p in ok], [max(p["error"], 1e-9) for p in ok],
+                           marker=markers[k % len(markers)], linestyle="", markersize=7,
+                           label=param)[0]
+            for p in ok:
+                ax.annotate("def." if p["value"] is None else f"{p['value']:g}",
+                            (p["wall_s"], max(p["error"], 1e-9)), fontsize=6,
+                            xytext=(4, 3), textcoords="offset points")
+            colour = line.get_color()
+            defaults = [p for p in mine if p["default"] and "error" in p]
+            ax.plot([p["wall_s"] for p in defaults], [max(p["error"], 1e-9) for p in defaults],
+                    marker="*", markersize=16, markerfacecolor="none",
+                    markeredgecolor="black", linestyle="")
+            for p in mine:
+                if p["status"] == "ok":
+                    continue
+                x = max(p["wall_s"], left)
+                y = min(p.get("error", top), top)
+                ax.plot([x], [y], marker="X", markersize=10, color="red",
+                        markeredgecolor=colour, linestyle="")
+                stacked[(x, y)] = stacked.get((x, y), 0) + 1
+                ax.annotate(f"{p['status']} ({p['value']:g})", (x, y), fontsize=6, color="red",
+                            xytext=(6, -9 * stacked[(x, y)]), textcoords="offset points")
+        ax.plot([], [], marker="*", markersize=12, markerfacecolor="none",
+                markeredgecolor="black", linestyle="", label="blockdem default")
+        ax.plot([], [], marker="X", color="red", linestyle="",
+                label="failed (refused, unstable, not converged, error > 100 %)")
+        ax.axhline(FAILED_ERROR, color="red", linewidth=0.8, linestyle=":")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.set_xlabel("wall time (s)")
+        ax.set_ylabel("relative error")
+        ax.set_title(title, fontsize=10)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def summary(sliding, tunnel_points, reference):
+    def part(points, name):
+        default = next(p for p in points if p["default"] and "error" in p)
+        failed = [p for p in points if p["status"] != "ok"]
+        return (f"{name} default error {default['error']:.2g} in {default['wall_s']:.2g} s, "
+                f"{len(failed)}/{len(points)} variants failed")
+    return (f"speed_accuracy: {part(sliding, 'sliding')}; {part(tunnel_points, 'tunnel')} "
+            f"(reference settlement {reference['settlement'] * 1e3:.4g} mm in "
+            f"{reference['wall_s']:.2g} s)")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="a few points of each case")
+    parser.add_argument("--out", type=Path, default=RESULTS, help="results folder")
+    parser.add_argument("--plot-only", action="store_true",
+                        help="redraw the PNG from the JSON in --out, running nothing")
+    args = parser.parse_args(argv)
+    if args.plot_only:
+        report = json.loads((args.out / "speed_accuracy.json").read_text())
+        plot(report["sliding"]["points"], report["tunnel"]["points"],
+             args.out / "speed_accuracy.png")
+        return report
+
+    print("sliding block", file=sys.stderr)
+    sliding = sweep(SLIDING_QUICK if args.quick else SLIDING, sliding_point)
+    print("tunnel reference", file=sys.stderr)
+    ref = REFERENCE_QUICK if args.quick else REFERENCE
+    reference = tunnel_point("dt fraction, no mass scaling", ref["dt fraction"], reference=ref)
+    if reference["status"] != "ok":
+        raise RuntimeError(f"the tunnel reference run failed: {reference}")
+    print(f"  settlement {reference['settlement']:.6g} m in {reference['wall_s']:.2f} s",
+          file=sys.stderr)
+    default = tunnel_point("defaults", None)
+    default["default"] = True
+    points = [default] + sweep(TUNNEL_QUICK if args.quick else TUNNEL, tunnel_point)
+    exact = reference["settlement"]
+    for p in points:
+        if "settlement" in p:
+            p["error"] = abs(p["settlement"] - exact) / abs(exact)
+            if p["status"] == "ok" and p["error"] > FAILED_ERROR:
+                p["status"] = "error > 100 %"
+    print("tunnel errors against the reference", file=sys.stderr)
+    for p in points:
+        _show(p)
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    report = {"benchmark": "speed_accuracy", "date": time.strftime("%Y-%m-%d %H:%M"),
+              "machine": scenes.machine(), "failed_error": FAILED_ERROR,
+              "sliding": {"theta_deg": scenes.THETA, "phi_deg": scenes.PHI, "time_s": SLIDE_TIME,
+                          "exact_m": scenes.incline_exact(SLIDE_TIME), "points": sliding},
+              "tunnel": {"size": TUNNEL_SIZE, "friction_deg": TUNNEL_FRICTION, "k0": TUNNEL_K0,
+                         "reference": dict(reference, ratio=ref["ratio"]), "points": points}}
+    (args.out / "speed_accuracy.json").write_text(json.dumps(report, indent=1))
+    plot(sliding, points, args.out / "speed_accuracy.png")
+    line = summary(sliding, points, reference)
+    print(line)
+    return report
+
+
+if __name__ == "__main__":
+    main()
