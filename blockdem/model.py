@@ -309,13 +309,18 @@ class Model:
             raise OverlapError(f"block {names[i]} overlaps block {names[j]} "
                                f"(common area {common:.3g} m^2)")
 
-    def _outlines(self):
-        """Shapely outlines of the live blocks where they are now, by id."""
+    def _outlines(self, as_added=False):
+        """Shapely outlines of the live blocks where they are now (or where they were
+        added, unrotated), by id."""
         b = self._blocks
+        pos = b.pos0 if as_added else b.pos
         out = {}
         for i in np.flatnonzero((b.flags & int(BlockFlag.REMOVED)) == 0):
             if b.flags[i] & int(BlockFlag.DISC):
-                out[int(i)] = shapely.Point(b.pos[i]).buffer(b.radius[i], 32)
+                out[int(i)] = shapely.Point(pos[i]).buffer(b.radius[i], 32)
+            elif as_added:
+                out[int(i)] = shapely.Polygon(b.vert_local[b.vert_start[i]:b.vert_start[i + 1]]
+                                              + pos[i])
             else:
                 out[int(i)] = shapely.Polygon(b.vert_world[b.vert_start[i]:b.vert_start[i + 1]])
         return out
@@ -600,7 +605,9 @@ class Model:
 
     def excavate(self, shape, fraction=0.5, relax=0):
         """Remove the blocks inside `shape` (a shapely polygon or vertex list): those with
-        more than `fraction` of their area inside.  Warns when nothing is removed, and
+        more than `fraction` of their area inside, where the block was when added (the
+        outline was cut into the blocks as they were then; the millimetres they have
+        moved since do not make them straddle it).  Warns when nothing is removed, and
         when blocks straddle the outline (cut it into the blocks first: bd.cut(...,
         outlines=[shape])).  Returns the removed ids; their ids stay reserved.
 
@@ -615,7 +622,7 @@ class Model:
                                     f"({shapely.is_valid_reason(region)})")
         else:
             region = shapely.Polygon(as_polygon(shape, name="excavate outline"))
-        outlines = self._outlines()
+        outlines = self._outlines(as_added=True)
         ids = np.array(list(outlines.keys()), dtype=np.int64)
         polys = np.array(list(outlines.values()), dtype=object)
         if not len(ids):
@@ -1081,7 +1088,10 @@ def _coords(p):
 
 
 def _real(value):
-    """value as a float, or nan when it is not a real number (so checks reject it)."""
+    """value as a float, or nan when it is not a real number (so checks reject it):
+    strings and booleans are refused, as the materials do."""
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        return math.nan
     try:
         return float(value)
     except (TypeError, ValueError):

@@ -55,10 +55,7 @@ def build(size, friction, k0):
     bench = tunnel.intersection(bd.box(-WIDTH, floor - 1, WIDTH, floor + BENCH))
     joints = [bd.JointSet(dip=50.0, spacing=s1, origin=(0.3, 0.7)),
               bd.JointSet(dip=130.0, spacing=s2, origin=(-0.2, 0.4))]
-    # slivers under 0.1 m2 join a neighbour: they would only set a tiny time step and
-    # rattle (UDEC users delete or join them for the same reason)
-    blocks = bd.cut(bd.box(-half, -half, half, half), joints, outlines=[heading, bench],
-                    min_area=0.1)
+    blocks = bd.cut(bd.box(-half, -half, half, half), joints, outlines=[heading, bench])
 
     joint = bd.Coulomb(kn=2e10, ks=2e9, friction=friction)
     model = bd.Model(gravity=(0.0, -9.81), joint=joint)
