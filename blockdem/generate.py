@@ -15,13 +15,20 @@ import shapely
 from shapely.geometry import Polygon
 
 from .errors import BlockdemError, GeometryError, MaterialError
-from .geometry import as_polygon
+from .geometry import MAX_EXTENT, MIN_EXTENT, as_polygon
 
 _JITTER_KEYS = ("dip", "spacing", "trace", "gap")
 # Most joint lines of one set across a region, and most segments: beyond them the
 # blocks could never be built (a million slabs), so the set is refused, not tried.
 MAX_JOINT_LINES = 1_000_000
 MAX_JOINT_SEGMENTS = 1_000_000
+# A T-junction or snapping kink is dropped from a block only while the triangle this cuts
+# off is below this fraction of the smallest block at that vertex: the overlap or gap it
+# leaves with a neighbour stays well inside the 1e-9 of a block that cut promises.
+KINK_AREA_FRACTION = 1e-10
+# Fewest snapping cells (see _grid) across a region: a region thinner than that, far
+# from the origin, cannot be cut to better than 1e-4 of its area in float64.
+RESOLVED_CELLS = 1e4
 
 
 # --------------------------------------------------------------------------- shapes
@@ -290,7 +297,9 @@ def cut(region, joint_sets, outlines=(), min_area=None):
     areas sum to the region's.  A segment that does not connect to others is ignored and
     its block stays whole (UDEC's rule); a joint on the region's boundary adds nothing.
     Vertices where a neighbour's corner touches an edge are dropped (contacts are
-    corner-to-edge, so they are not needed).  A block that would enclose another (an
+    corner-to-edge, so they are not needed), unless the edge is so far off straight there
+    (a snapping cell, against a thin block) that dropping one would cut more than 1e-10
+    of a block touching it: then both keep it.  A block that would enclose another (an
     outline inside one block, or a region with holes) is split by a horizontal cut
     through each hole, since a block is one simple polygon.
     """
@@ -313,6 +322,13 @@ def cut(region, joint_sets, outlines=(), min_area=None):
     # point (a corner, a joint on a box edge) meet at one node instead of leaving
     # round-off faces of 1e-30 m^2 and clusters of vertices 1e-15 m apart
     grid = _grid(region)
+    thickness = 2.0 * area / region.length
+    if not thickness >= RESOLVED_CELLS * grid:
+        raise GeometryError(
+            f"cut: region of thickness {thickness:.3g} m (2 x area / perimeter) at coordinates "
+            f"up to {max(map(abs, region.bounds)):.3g} m, where float64 resolves only "
+            f"{grid:.3g} m; allowed: at least {RESOLVED_CELLS:g} such cells (move the model "
+            f"nearer the origin)")
     shapely.prepare(region)
     linework = [np.array([region.boundary], dtype=object)]
     for i, js in enumerate(joint_sets):
@@ -327,9 +343,13 @@ def cut(region, joint_sets, outlines=(), min_area=None):
     noded = noded[shapely.get_type_id(noded) == shapely.GeometryType.LINESTRING]  # no touch points
     faces = shapely.get_parts(shapely.polygonize(noded))
     faces = faces[shapely.contains(region, shapely.point_on_surface(faces))]
-    faces = _merge_slivers(_fill_holes(list(faces), grid), min_area, grid)
+    faces = _merge_slivers(_fill_holes(list(faces), grid), min_area, grid,
+                           [_outline(o, f"outlines[{i}]") for i, o in enumerate(outlines)])
 
     blocks = _vertex_arrays(faces, 4 * grid, np.array(region.bounds[:2]))
+    if not blocks:
+        raise BlockdemError(f"cut: the region of {area:.12g} m^2 gave no block; please report "
+                            f"this region and joint sets")
     areas, centroids = _areas_centroids(blocks)
     total = areas.sum()
     # a lost face would show far above both round-off (1e-9 relative) and snapping
@@ -360,8 +380,13 @@ def inside(blocks, shape):
 
 def _fill_holes(faces, grid):
     """Split every face with holes by a horizontal line through each hole, until every
-    face is simply connected (the hole itself is another face, or outside the region)."""
-    done, todo = [], faces
+    face is simply connected (the hole itself is another face, or outside the region).
+
+    The split line ends on rings that a neighbouring face shares (the block in the hole,
+    the block beyond the outer ring), which never saw the line: the points where it
+    ends are put into those neighbours' rings too (_share_points), so the two sides of
+    a ring keep the same vertices instead of a T-junction a snapping cell off the edge."""
+    done, todo, added = [], list(faces), []
     while todo:
         face = todo.pop()
         if len(face.interiors) == 0:
@@ -375,18 +400,50 @@ def _fill_holes(faces, grid):
         pieces = [p for p in pieces if face.contains(p.point_on_surface())]
         if len(pieces) < 2:  # cannot happen for a line through a hole; never loop forever
             raise GeometryError(f"cut: cannot split a block around a hole at y = {y:g} m")
+        known = {tuple(c) for c in shapely.get_coordinates(face)}
+        added += [c for p in pieces for c in shapely.get_coordinates(p.exterior)
+                  if tuple(c) not in known]
         todo += pieces
-    return done
+    if not added:
+        return done
+    return _share_points(done, np.unique(np.array(added), axis=0), 4 * grid)
 
 
-def _merge_slivers(faces, min_area, grid):
-    """Merge each face below `min_area` into the largest face it shares an edge with,
+def _share_points(faces, points, tol):
+    """`faces` with each of `points` (float64[k, 2], m) inserted into the exterior of
+    every face that has it within `tol` (m) of the inside of one of its edges."""
+    faces = list(faces)
+    tree = shapely.STRtree(faces)
+    which, owners = tree.query(shapely.points(points), predicate="dwithin", distance=tol)
+    for k, f in zip(which, owners):
+        ring = shapely.get_coordinates(faces[f].exterior)[:-1]
+        p = points[k]
+        if (ring == p).all(axis=1).any():
+            continue  # a piece of the split face: it has the point already
+        a, b = ring, np.roll(ring, -1, axis=0)
+        ab = b - a
+        t = np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+        foot = a + np.clip(t, 0.0, 1.0)[:, None] * ab
+        dist = np.hypot(*(p - foot).T)
+        e = int(np.argmin(dist))
+        if dist[e] <= tol and 0.0 < t[e] < 1.0:
+            faces[f] = Polygon(np.insert(ring, e + 1, p, axis=0))
+    return faces
+
+
+def _merge_slivers(faces, min_area, grid, outlines=()):
+    """Merge each face below `min_area` into the largest face it shares an edge with on
+    the same side of every outline (an excavation must still remove whole blocks),
     smallest first; a sliver with no such neighbour stays a block."""
     faces = list(faces)
     areas = np.array([f.area for f in faces])
     slivers = np.flatnonzero(areas < min_area)
     if slivers.size == 0:
         return faces
+    inside = shapely.point_on_surface(np.array(faces, dtype=object))
+    zone = np.zeros(len(faces), dtype=np.int64)
+    for k, outline in enumerate(outlines):
+        zone |= shapely.contains(outline, inside).astype(np.int64) << k
     tree = shapely.STRtree(faces)
     owner = np.arange(len(faces))  # face i now lives in faces[root(i)]
 
@@ -397,6 +454,7 @@ def _merge_slivers(faces, min_area, grid):
 
     for s in slivers[np.argsort(areas[slivers])]:
         near = {root(j) for j in tree.query(faces[s])} - {s}
+        near = {j for j in near if zone[j] == zone[s]}
         best = None
         for j in sorted(near, key=lambda j: -faces[j].area):
             if faces[j].intersection(faces[s]).length > 0:
@@ -414,12 +472,23 @@ def _vertex_arrays(faces, tol, ref):
     """Exterior vertices of each face, validated by geometry.as_polygon, starting at the
     lowest, then leftmost vertex.  Vertices within `tol` (m) of the chord of their
     neighbours are dropped first: T-junctions and the sub-grid kinks of snap rounding.
-    `ref` (m) is a point near the faces, the same for all so shared vertices stay equal."""
-    rings = shapely.get_exterior_ring(np.array(faces, dtype=object))
+    `ref` (m) is a point near the faces, the same for all so shared vertices stay equal.
+
+    Dropping a vertex moves the edge across a thin triangle, which a neighbour with its
+    corner there then overlaps (or leaves uncovered): a vertex is only dropped while that
+    triangle is below KINK_AREA_FRACTION of the smallest block touching the vertex, so
+    the needle between near-parallel joints keeps its neighbours off it."""
+    faces = np.array(faces, dtype=object)
+    rings = shapely.get_exterior_ring(faces)
     coords, index = shapely.get_coordinates(rings, return_index=True)
     open_ = np.ones(len(coords), dtype=bool)
     open_[np.flatnonzero(np.diff(np.append(index, -1)))] = False  # drop each closing point
     coords, index = coords[open_], index[open_]
+    # shared vertices are the same noded point, bit for bit, in every face touching them
+    _, vertex = np.unique(coords, axis=0, return_inverse=True)
+    smallest = np.full(vertex.max() + 1 if len(vertex) else 0, np.inf)
+    np.minimum.at(smallest, vertex.ravel(), np.asarray(shapely.area(faces))[index])
+    allowance = KINK_AREA_FRACTION * smallest[vertex.ravel()]  # m^2, per ring vertex
     start = np.flatnonzero(np.diff(np.append(-1, index)))
     count = np.diff(np.append(start, len(coords)))
     # neighbours within each ring, all rings at once; most rings have no kink at all
@@ -427,10 +496,12 @@ def _vertex_arrays(faces, tol, ref):
     prev = np.repeat(start, count) + (pos - 1) % np.repeat(count, count)
     nxt = np.repeat(start, count) + (pos + 1) % np.repeat(count, count)
     kinked = np.zeros(len(faces), dtype=bool)
-    kinked[index[_kinks(coords[prev], coords, coords[nxt], tol)[0]]] = True
+    kinked[index[_kinks(coords[prev], coords, coords[nxt], tol, allowance)[0]]] = True
     out = []
     for i, (a, n) in enumerate(zip(start, count)):
-        v = _drop_kinks(coords[a:a + n], tol) if kinked[i] else coords[a:a + n]
+        v = coords[a:a + n]
+        if kinked[i]:
+            v = _drop_kinks(v, tol, allowance[a:a + n])
         # as_polygon gets the ring closed, since it drops a last vertex merely allclose
         # (rtol 1e-5) to the first, and relative to `ref`, since its tolerances scale
         # with the coordinates and grow too coarse far from the origin
@@ -440,26 +511,28 @@ def _vertex_arrays(faces, tol, ref):
     return out
 
 
-def _kinks(prev, v, nxt, tol):
+def _kinks(prev, v, nxt, tol, allowance):
     """(bool[n], float64[n]): which vertices are kinks, and every vertex's distance (m)
     from the chord of its neighbours.  A kink lies within `tol` of that chord and between
-    the neighbours; a spike (not between them) is a real, thin corner and is kept."""
+    the neighbours, and cutting it off loses a triangle of at most `allowance` (m^2, per
+    vertex); a spike (not between them) is a real, thin corner and is kept."""
     chord, e = nxt - prev, v - prev
     length = np.hypot(chord[:, 0], chord[:, 1])
-    off = np.abs(chord[:, 0] * e[:, 1] - chord[:, 1] * e[:, 0])
+    off = np.abs(chord[:, 0] * e[:, 1] - chord[:, 1] * e[:, 0])  # twice the triangle
     dist = np.where(length > 0, off / np.maximum(length, 1e-300), np.hypot(e[:, 0], e[:, 1]))
     between = np.einsum("ij,ij->i", e, nxt - v) >= 0
-    return (dist < tol) & between, dist
+    return (dist < tol) & between & (0.5 * off <= allowance), dist
 
 
-def _drop_kinks(v, tol):
+def _drop_kinks(v, tol, allowance):
     """`v` without kinks (see _kinks), removed one at a time, straightest first, so that
     a cluster of them leaves one vertex behind rather than none."""
     while len(v) > 3:
-        kink, dist = _kinks(np.roll(v, 1, axis=0), v, np.roll(v, -1, axis=0), tol)
+        kink, dist = _kinks(np.roll(v, 1, axis=0), v, np.roll(v, -1, axis=0), tol, allowance)
         if not kink.any():
             break
-        v = np.delete(v, np.flatnonzero(kink)[np.argmin(dist[kink])], axis=0)
+        drop = np.flatnonzero(kink)[np.argmin(dist[kink])]
+        v, allowance = np.delete(v, drop, axis=0), np.delete(allowance, drop)
     return v
 
 
@@ -509,6 +582,11 @@ def _region(region, name="region"):
             raise GeometryError(f"{name}: must be a Polygon, got a {region.geom_type}")
         if region.is_empty or not np.isfinite(shapely.get_coordinates(region)).all():
             raise GeometryError(f"{name}: empty or not finite")
+        x0, y0, x1, y1 = region.bounds
+        extent = max(x1 - x0, y1 - y0)
+        if not MIN_EXTENT <= extent <= MAX_EXTENT:
+            raise GeometryError(f"{name}: extent {extent:g} m; allowed: {MIN_EXTENT:g} to "
+                                f"{MAX_EXTENT:g} m (area and inertia must stay finite)")
         if not region.is_valid:
             raise GeometryError(f"{name}: invalid polygon ({shapely.is_valid_reason(region)})")
         if not region.area > 0:

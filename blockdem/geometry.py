@@ -16,6 +16,9 @@ from .errors import GeometryError
 # inertia (extent^2 and extent^4, times density) leave the range of float64.
 MAX_EXTENT = 1e30
 MIN_EXTENT = 1e-30
+# Distance (fraction of the coordinates' size) within which two vertices coincide or a
+# vertex lies on its neighbours' chord: a few ulps, what float64 cannot tell apart.
+ROUND_OFF = 1e-15
 
 
 def as_polygon(vertices, name="polygon"):
@@ -72,15 +75,21 @@ def as_polygon(vertices, name="polygon"):
 
 
 def _drop_degenerate(v):
-    """Remove repeated vertices and vertices on a straight line between neighbours."""
+    """Remove repeated vertices and vertices on a straight line between neighbours, both
+    to round-off: within ROUND_OFF of the polygon's extent (`v` is taken about its own
+    corner).  A vertex merely near a straight line is a real, if flat, corner: dropping
+    it would leave a sliver of gap or overlap against a neighbour that has a corner there
+    (a joint ending on this block's edge), which next to a thin block is no small part
+    of it."""
     keep = True
     while keep and len(v) >= 3:
+        tiny = ROUND_OFF * max(float(np.abs(v).max()), 1e-300)
         prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
         e1, e2 = v - prev, nxt - v
         cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-        size = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
-        dup = np.linalg.norm(e1, axis=1) <= 1e-12 * max(np.ptp(v), 1e-300)
-        straight = (np.abs(cross) <= 1e-12 * size) & (np.einsum("ij,ij->i", e1, e2) > 0)
+        chord = np.linalg.norm(nxt - prev, axis=1)
+        dup = np.linalg.norm(e1, axis=1) <= tiny
+        straight = (np.abs(cross) <= tiny * chord) & (np.einsum("ij,ij->i", e1, e2) > 0)
         drop = dup | straight
         keep = drop.any()
         if keep:
@@ -175,18 +184,23 @@ def rounded_core(v, radius):
     is too large for the shortest edge.
     """
     prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
-    e_in = v - prev
-    e_out = nxt - v
-    n_in = np.column_stack([-e_in[:, 1], e_in[:, 0]]) / np.linalg.norm(e_in, axis=1)[:, None]
-    n_out = np.column_stack([-e_out[:, 1], e_out[:, 0]]) / np.linalg.norm(e_out, axis=1)[:, None]
-    # inward normals of a counter-clockwise polygon; offset corner = v + r (n1+n2)/(1+n1.n2),
-    # written as 2 s / |s|^2 with s = n1 + n2 (1 + n1.n2 = |s|^2 / 2): at a needle corner
-    # n1.n2 rounds to -1, while s keeps its digits
+    t_in = (v - prev) / np.linalg.norm(v - prev, axis=1)[:, None]
+    t_out = (nxt - v) / np.linalg.norm(nxt - v, axis=1)[:, None]
+    # the core corner x solves x.n_in = x.n_out = radius (n: inward unit normals of a
+    # counter-clockwise polygon), which is x = r (n_in + n_out) / (1 + n_in.n_out) =
+    # r (t_out - t_in) / (t_in x t_out).  The first loses its digits at a needle corner
+    # (n_in.n_out near -1: the sliver between near-parallel joints), the second at a
+    # nearly straight one, so each corner takes the form that is exact for it
+    n_in = np.column_stack([-t_in[:, 1], t_in[:, 0]])
+    n_out = np.column_stack([-t_out[:, 1], t_out[:, 0]])
     s = n_in + n_out
-    core = v + radius * 2.0 * s / np.einsum("ij,ij->i", s, s)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        wide = 2.0 * s / np.einsum("ij,ij->i", s, s)[:, None]   # (1 + n1.n2) = |s|^2 / 2
+        sharp = (t_out - t_in) / _cross(t_in, t_out)[:, None]
+    core = v + radius * np.where((np.einsum("ij,ij->i", t_in, t_out) >= 0)[:, None], wide, sharp)
     limit = max_rounding(v) / 0.4
     if radius >= limit:
-        lengths = np.linalg.norm(e_out, axis=1)
+        lengths = np.linalg.norm(nxt - v, axis=1)
         raise GeometryError(f"rounding radius {radius:g} m is too large for an edge of "
                             f"{lengths.min():g} m (limit {limit:g} m); choose a smaller rounding")
     return core

@@ -8,6 +8,7 @@ import shapely
 import shapely.affinity
 from shapely.geometry import Polygon
 
+import blockdem as bd
 from blockdem.errors import GeometryError, MaterialError
 from blockdem.generate import JointSet, box, circle, cut, horseshoe, inside
 from blockdem.geometry import signed_area
@@ -342,3 +343,21 @@ def test_outline_around_a_hole_in_the_region():
     assert len(blocks) == 4
     check_partition(blocks, region)
     assert inside(blocks, ring).sum() == 2
+
+
+def test_sliver_merging_never_crosses_an_outline():
+    """Slivers below min_area join a neighbour on their own side of every outline, so an
+    excavation still removes whole blocks (a tunnel's heading and bench)."""
+    tunnel = bd.horseshoe((0.0, -3.0), 6.0, 6.0)
+    heading = tunnel.intersection(bd.box(-6, -1, 6, 4))
+    bench = tunnel.intersection(bd.box(-6, -4, 6, -1))
+    sets = [bd.JointSet(dip=50.0, spacing=2.0, origin=(0.3, 0.7)),
+            bd.JointSet(dip=130.0, spacing=2.4, origin=(-0.2, 0.4))]
+    plain = bd.cut(bd.box(-15, -15, 15, 15), sets, outlines=[heading, bench])
+    merged = bd.cut(bd.box(-15, -15, 15, 15), sets, outlines=[heading, bench], min_area=0.1)
+    assert len(merged) < len(plain)                      # some slivers did merge
+    polys = np.array([shapely.Polygon(b) for b in merged], dtype=object)
+    for outline in (heading, bench):
+        inside = shapely.area(shapely.intersection(polys, outline)) / shapely.area(polys)
+        assert not np.any((inside > 1e-9) & (inside < 1 - 1e-9))
+    assert abs(shapely.area(polys).sum() - 900.0) < 1e-9 * 900.0
