@@ -47,6 +47,19 @@ def load_in_stages(model, gravity, stages=20):
         model.solve(ratio=1e-5, max_steps=20_000)
 
 
+def jointed_model(steps=50):
+    """16 blocks of a 4 x 4 m jointed square on a fixed base, a disc dropped on top,
+    recording the disc's height, after `steps` steps."""
+    model = bd.Model(joint=bd.Coulomb(kn=1e9, ks=1e8, friction=30.0))
+    model.add_block([(-1, -1), (5, -1), (5, 0), (-1, 0)], fixed=True)
+    model.add_blocks(bd.cut(bd.box(0, 0, 4, 4), [bd.JointSet(dip=0, spacing=1),
+                                                 bd.JointSet(dip=90, spacing=1)]))
+    model.add_disc((2.0, 4.45), 0.4)
+    model.history("disc y", lambda m: m.position[-1, 1], every=5)
+    model.cycle(steps)
+    return model
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)

@@ -11,16 +11,7 @@ import pytest
 import blockdem as bd
 from blockdem.io import DISC_SIDES, VTUSeries, block_outlines, write_series, write_vtu
 
-
-def jointed_model():
-    """16 blocks of a 4 x 4 m jointed square on a fixed base, a disc dropped on top."""
-    model = bd.Model(joint=bd.Coulomb(kn=1e9, ks=1e8, friction=30.0))
-    model.add_block([(-1, -1), (5, -1), (5, 0), (-1, 0)], fixed=True)
-    model.add_blocks(bd.cut(bd.box(0, 0, 4, 4), [bd.JointSet(dip=0, spacing=1),
-                                                 bd.JointSet(dip=90, spacing=1)]))
-    model.add_disc((2.0, 4.45), 0.4)
-    model.cycle(50)
-    return model
+from .conftest import jointed_model
 
 
 @pytest.fixture(scope="module")

@@ -17,19 +17,7 @@ import blockdem as bd  # noqa: E402
 from blockdem.plot import (DISC_SIDES, MAX_FORCE_WIDTH, plot, plot_history,  # noqa: E402
                            save_figure)
 
-from .conftest import block_on_base, tilted_gravity  # noqa: E402
-
-
-def jointed_model():
-    """16 blocks of a 4 x 4 m jointed square on a fixed base, a disc dropped on top."""
-    model = bd.Model(joint=bd.Coulomb(kn=1e9, ks=1e8, friction=30.0))
-    model.add_block([(-1, -1), (5, -1), (5, 0), (-1, 0)], fixed=True)
-    model.add_blocks(bd.cut(bd.box(0, 0, 4, 4), [bd.JointSet(dip=0, spacing=1),
-                                                 bd.JointSet(dip=90, spacing=1)]))
-    model.add_disc((2.0, 4.45), 0.4)
-    model.history("disc y", lambda m: m.position[-1, 1], every=5)
-    model.cycle(50)
-    return model
+from .conftest import block_on_base, jointed_model, tilted_gravity  # noqa: E402
 
 
 @pytest.fixture(scope="module")
