@@ -201,6 +201,7 @@ class Model:
         # damping, dashpots, breaking bonds; taken out by excavation; reference energy
         self._ledger = np.zeros(LEDGER_SIZE)
         self._stage_times = {}      # seconds per stage of the cycle, when timing
+        self._table_key, self._table_cache = None, None   # joint table and the laws it is of
         self._clock = _no_clock
 
     # ---------------------------------------------------------------- building
@@ -801,7 +802,12 @@ class Model:
         self._clock = _StageClock(self._stage_times) if on else _no_clock
 
     def _table(self):
-        return joint_table(self.joints)
+        """The joint table of the kernels, rebuilt only when model.joints changed (the
+        laws are frozen dataclasses, compared by value)."""
+        key = tuple(self.joints)
+        if self._table_key != key:
+            self._table_key, self._table_cache = key, joint_table(self.joints)
+        return self._table_cache
 
     def _external_loads(self):
         """Boundary loads, plus the fading loads of an excavation being relaxed."""
