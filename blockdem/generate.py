@@ -289,8 +289,10 @@ def cut(region, joint_sets, outlines=(), min_area=None):
     outlines:   shapely (Multi)Polygons or vertex lists whose boundaries become cuts (a
                 single shapely geometry is taken as one outline).
     min_area:   faces smaller than this (m^2; default 1e-9 x region area) are slivers
-                from near-coincident cuts: each is merged into its largest neighbour
-                sharing an edge, so no area is lost (the joint between them goes).
+                from near-coincident cuts: each is merged into the neighbour it shares
+                the longest edge with, so no area is lost (the joint between them goes);
+                one thinner than the snapping grid that has no such neighbour is dropped
+                (it holds less area than the grid resolves).
 
     Returns a list of float64[n, 2] counter-clockwise vertex arrays (m), one per block,
     sorted by centroid y then x, each starting at its lowest (then leftmost) vertex; their
@@ -339,10 +341,14 @@ def cut(region, joint_sets, outlines=(), min_area=None):
     if rings:
         rings = np.array(rings, dtype=object)
         linework.append(rings[shapely.intersects(region, rings)])
-    noded = shapely.get_parts(shapely.unary_union(np.concatenate(linework), grid_size=grid))
+    # the input goes in on the grid already: GEOS's predicates misjudge coordinates as
+    # tiny as 1e-277 (a joint through y = 1e-313 once rerouted the region's outline to
+    # its far end), and on the grid every coordinate is 0 or at least a cell
+    linework = _on_grid(np.concatenate(linework), grid)
+    noded = shapely.get_parts(shapely.unary_union(linework, grid_size=grid))
     noded = noded[shapely.get_type_id(noded) == shapely.GeometryType.LINESTRING]  # no touch points
     faces = shapely.get_parts(shapely.polygonize(noded))
-    faces = faces[shapely.contains(region, shapely.point_on_surface(faces))]
+    faces = faces[_within(faces, region)]
     faces = _merge_slivers(_fill_holes(list(faces), grid), min_area, grid,
                            [_outline(o, f"outlines[{i}]") for i, o in enumerate(outlines)])
 
@@ -392,12 +398,12 @@ def _fill_holes(faces, grid):
         if len(face.interiors) == 0:
             done.append(face)
             continue
-        y = Polygon(face.interiors[0]).point_on_surface().y
+        y = round(Polygon(face.interiors[0]).point_on_surface().y / grid) * grid  # see cut
         x0, _, x1, _ = face.bounds
         line = shapely.LineString([(x0 - 1.0, y), (x1 + 1.0, y)])  # unclipped, as in cut
         pieces = shapely.get_parts(shapely.polygonize(
             shapely.get_parts(shapely.unary_union([face.boundary, line], grid_size=grid))))
-        pieces = [p for p in pieces if face.contains(p.point_on_surface())]
+        pieces = list(pieces[_within(pieces, face)])
         if len(pieces) < 2:  # cannot happen for a line through a hole; never loop forever
             raise GeometryError(f"cut: cannot split a block around a hole at y = {y:g} m")
         known = {tuple(c) for c in shapely.get_coordinates(face)}
@@ -407,6 +413,21 @@ def _fill_holes(faces, grid):
     if not added:
         return done
     return _share_points(done, np.unique(np.array(added), axis=0), 4 * grid)
+
+
+def _within(faces, region):
+    """bool[n]: which faces of a noded arrangement (shapely Polygons) lie in `region`.
+    A face lies wholly inside or wholly outside, up to snapping, so its share of area
+    inside decides: a representative point can land in a needle along the outline (a
+    joint that runs along an edge), within round-off of it, on either side."""
+    faces = np.asarray(faces, dtype=object)
+    if not len(faces):
+        return np.zeros(0, dtype=bool)
+    try:
+        share = shapely.area(shapely.intersection(faces, region))
+    except shapely.errors.GEOSException:  # a degenerate face: overlay on a fine grid
+        share = shapely.area(shapely.intersection(faces, region, grid_size=_grid(region)))
+    return share > 0.5 * shapely.area(faces)
 
 
 def _share_points(faces, points, tol):
@@ -432,18 +453,19 @@ def _share_points(faces, points, tol):
 
 
 def _merge_slivers(faces, min_area, grid, outlines=()):
-    """Merge each face below `min_area` into the largest face it shares an edge with on
+    """Merge each face below `min_area` into the face it shares the longest edge with on
     the same side of every outline (an excavation must still remove whole blocks),
-    smallest first; a sliver with no such neighbour stays a block."""
+    smallest first; a sliver with no such neighbour stays a block.  The longest edge, not
+    the largest neighbour: a sliver between near-parallel joints belongs to a block along
+    its side, while one it touches by its short end would grow a hair-thin spike."""
     faces = list(faces)
     areas = np.array([f.area for f in faces])
     slivers = np.flatnonzero(areas < min_area)
     if slivers.size == 0:
         return faces
-    inside = shapely.point_on_surface(np.array(faces, dtype=object))
     zone = np.zeros(len(faces), dtype=np.int64)
     for k, outline in enumerate(outlines):
-        zone |= shapely.contains(outline, inside).astype(np.int64) << k
+        zone |= _within(faces, outline).astype(np.int64) << k
     tree = shapely.STRtree(faces)
     owner = np.arange(len(faces))  # face i now lives in faces[root(i)]
 
@@ -456,16 +478,33 @@ def _merge_slivers(faces, min_area, grid, outlines=()):
         near = {root(j) for j in tree.query(faces[s])} - {s}
         near = {j for j in near if zone[j] == zone[s]}
         best = None
-        for j in sorted(near, key=lambda j: -faces[j].area):
-            if faces[j].intersection(faces[s]).length > 0:
-                merged = shapely.union(faces[j], faces[s], grid_size=grid)
-                if merged.geom_type == "Polygon" and len(merged.interiors) == 0:
+        shared = {j: faces[j].intersection(faces[s]).length for j in near}
+        for j in sorted(near, key=lambda j: (-shared[j], -faces[j].area)):
+            if shared[j] > 0:
+                merged = _one_polygon(shapely.union(faces[j], faces[s], grid_size=grid))
+                if merged is not None and len(merged.interiors) == 0:
                     best = j, merged
                     break
         if best is not None:
             j, merged = best
             faces[j], faces[s], owner[s] = merged, None, j
+        elif areas[s] <= grid * faces[s].length:
+            # thinner than a snapping cell (two near-coincident joints): what it holds is
+            # below what the grid resolves, and as a block it would have no area at all
+            faces[s] = None
     return [f for f in faces if f is not None]
+
+
+def _one_polygon(geom):
+    """`geom` if a Polygon, the one Polygon of a collection whose other parts have no
+    area (a sliver thinner than the grid collapses to lines), else None."""
+    if geom.geom_type == "Polygon":
+        return geom
+    parts = [p for p in shapely.get_parts(geom) if p.geom_type == "Polygon" and p.area > 0]
+    others = [p for p in shapely.get_parts(geom) if p.geom_type != "Polygon" or p.area == 0]
+    if len(parts) == 1 and all(p.area == 0 for p in others):
+        return parts[0]
+    return None
 
 
 def _vertex_arrays(faces, tol, ref):
@@ -614,6 +653,12 @@ def _grid(region):
     size = min(max(x1 - x0, y1 - y0), 2.0 * region.area / region.length)
     fine = max(1e-13 * size, 4e-16 * max(abs(x0), abs(y0), abs(x1), abs(y1)), 1e-300)
     return 2.0 ** math.ceil(math.log2(fine))
+
+
+def _on_grid(geoms, grid):
+    """`geoms` with every coordinate rounded to a multiple of `grid` (a power of two, so
+    the multiple is exact)."""
+    return shapely.transform(geoms, lambda xy: np.round(xy / grid) * grid)
 
 
 def _direction(dip):

@@ -376,7 +376,8 @@ def test_cut_of_a_bad_region(model, region, culprit):
      r"joint_sets\[1\] is a dict, not a JointSet"),
     (dict(joint_sets=[], outlines=7), bd.GeometryError, r"outlines = 7 must be a list"),
     (dict(joint_sets=[], min_area=-1.0), bd.GeometryError, r"min_area = -1 m\^2 must be >= 0"),
-    (dict(joint_sets=[], min_area="small"), bd.GeometryError, r"min_area = 'small' is not a number"),
+    (dict(joint_sets=[], min_area="small"), bd.GeometryError,
+     r"min_area = 'small' is not a number"),
 ], ids=["sets-not-a-list", "set-not-a-joint-set", "outlines-not-a-list", "min-area-negative",
         "min-area-string"])
 def test_cut_arguments_of_the_wrong_kind(model, kwargs, error, pattern):

@@ -305,9 +305,13 @@ def test_model_takes_a_tiling_added_in_two_batches():
 
 
 @pytest.mark.parametrize("case", ["needle", "needle-at-a-corner", "needle-by-a-flat-corner",
-                                  "hole-at-mine-coordinates"])
+                                  "hole-at-mine-coordinates", "tiny-coordinates", "sliver-spike",
+                                  "twin-trace-sets", "joint-along-an-edge", "pocket-outside",
+                                  "pocket-outside-by-a-trace"])
 def test_cut_regressions_found_by_the_properties(case):
-    """Tilings the properties above once found wrong, each then refused by the model."""
+    """Valid input the properties above found cut to get wrong: a tiling the model then
+    refused, or a blockdem error raised on a valid region ('please report', 'zero area',
+    'self-intersecting').  Each must now tile and be taken by the model."""
     if case == "needle":  # two sets 1e-6 degrees apart: the sliver's 1e-8 rad tip
         region, sets, outlines = bd.box(0, 0, 4, 4), [bd.JointSet(0, 1.0),
                                                       bd.JointSet(1e-6, 1.0)], []
@@ -323,6 +327,62 @@ def test_cut_regressions_found_by_the_properties(case):
         region = shapely.Polygon(ring)
         o = tuple(ring[8])
         sets, outlines = [bd.JointSet(0.0, 1.0, origin=o), bd.JointSet(1e-6, 1.0, origin=o)], []
+    elif case == "tiny-coordinates":  # GEOS misjudged y = 1e-277 and 2e-313: +5e-7 of area
+        region = shapely.Polygon([(-1000.2, -0.2), (-999.8, -0.2), (-999.76, 7.8e-277),
+                                  (-999.8, 0.2), (-1000.2, 0.2)])
+        sets, outlines = [bd.JointSet(0.0, 0.048, origin=(-1000.0, -2.2250738585e-313))], []
+    elif case == "sliver-spike":  # a sliver merged by its 5e-13 m end: self-intersecting
+        region = shapely.Polygon([(-813.5188515331618, -283.44327233229944),
+                                  (-812.3391561848707, -282.44178230192847),
+                                  (-813.5426123616363, -281.48052783606255)])
+        o = (-813.3389978117034, -282.45957896601215)
+        sets, outlines = [bd.JointSet(0.0, 0.2, origin=o),
+                          bd.JointSet(90.0, 0.2, origin=(-812.3389978117034, -281.8000161980773)),
+                          bd.JointSet(1e-10, 0.2, origin=o)], []
+    elif case == "twin-trace-sets":  # a sliver thinner than the grid: a block of no area
+        region = shapely.Polygon([(-363.41009483133564, 0.25329392152689517),
+                                  (-362.09169755547765, 0.9363724979390352),
+                                  (-361.4427054586538, 1.1754943537066757e-38)])
+        twin = dict(dip=10.762640990641211, spacing=0.3000000006907755,
+                    origin=(-362.67258301223166, 0.9732195620849748), trace=1.000000002302585,
+                    seed=27)
+        sets, outlines = [
+            bd.JointSet(**twin, gap=0.14953896600896707, jitter=(
+                27.65388984875025, 0.14945433180316106, 0.4019235241685674, 0.04645718447207477)),
+            bd.JointSet(**twin, gap=0.050000000115129256, jitter=(
+                27.65388984875025, 0.14945433180316106, 0.4019235241685674, 0.015533471247975791)),
+        ], []
+    elif case == "joint-along-an-edge":  # past a reflex corner: a block judged outside, -5 %
+        region = shapely.Polygon([(-0.6382524129894902, -9.80871712098711),
+                                  (-0.4125832513681297, -10.151742534225152),
+                                  (0.19939471502724365, -9.699791710881271),
+                                  (0.604017526667033, -9.820549806104815),
+                                  (0.37955246911733703, -9.24553580069281),
+                                  (0.5069163374769416, -8.779996457969943)])
+        sets, outlines = [bd.JointSet(36.44617644157988, 2.000000000000046,
+                                      origin=(-0.4125832513681297, -10.151742534225152),
+                                      trace=0.8000000000000185, gap=1.0364466931635212e-88)], []
+    elif case == "pocket-outside":  # a face outside, its point within round-off inside
+        region = shapely.Polygon([(-822.2988320249962, -464.9522071192998),
+                                  (-822.0527002403073, -464.42958676345927),
+                                  (-822.1375364404073, -463.85621572849715),
+                                  (-823.0215302213206, -463.2831942569288),
+                                  (-823.2418003420947, -463.30317141027274)])
+        sets, outlines = [bd.JointSet(98.41644184384111, 1.9000000000000008,
+                                      origin=(-822.0527002403073, -464.42958676345927)),
+                          bd.JointSet(-131.0384022106872, 1.6257251757027276,
+                                      origin=(-821.2090728511068, -465.1073572635826),
+                                      jitter=(10.294594832600708, 0.3038519466107788, 0.0, 0.0),
+                                      seed=10152)], []
+    elif case == "pocket-outside-by-a-trace":
+        region = shapely.Polygon([(484.0273815989382, 714.5942244828517),
+                                  (484.0371820188308, 714.6056658024443),
+                                  (484.0353551757782, 714.615091883865)])
+        sets, outlines = [bd.JointSet(49.41725985488997, 0.06845258491730516,
+                                      origin=(484.0273815989382, 714.5942244828517),
+                                      trace=0.025158035985030077, gap=0.0002080062468224119),
+                          bd.JointSet(135.0, 0.02476009336548792,
+                                      origin=(484.0242977218785, 714.5140344098518))], []
     else:  # the split through a hole ended a snapping cell off its neighbour's edge
         x0, y0 = 500_000.0, 7_000_000.0
         tri = [(x0 + 1.0, y0), (x0 - 0.5, y0 + 0.8660254037844386),
