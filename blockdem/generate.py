@@ -348,7 +348,10 @@ def cut(region, joint_sets, outlines=(), min_area=None):
     noded = shapely.get_parts(shapely.unary_union(linework, grid_size=grid))
     noded = noded[shapely.get_type_id(noded) == shapely.GeometryType.LINESTRING]  # no touch points
     faces = shapely.get_parts(shapely.polygonize(noded))
-    faces = faces[_within(faces, region)]
+    # judged against the outline as noded (on the grid): a sliver face between the
+    # outline and a joint can be thinner than the snapping moved the outline
+    snapped = _on_grid(region, grid)
+    faces = faces[_within(faces, snapped if snapped.is_valid else region, grid)]
     faces = _merge_slivers(_fill_holes(list(faces), grid), min_area, grid,
                            [_outline(o, f"outlines[{i}]") for i, o in enumerate(outlines)])
 
@@ -403,7 +406,7 @@ def _fill_holes(faces, grid):
         line = shapely.LineString([(x0 - 1.0, y), (x1 + 1.0, y)])  # unclipped, as in cut
         pieces = shapely.get_parts(shapely.polygonize(
             shapely.get_parts(shapely.unary_union([face.boundary, line], grid_size=grid))))
-        pieces = list(pieces[_within(pieces, face)])
+        pieces = list(pieces[_within(pieces, face, grid)])
         if len(pieces) < 2:  # cannot happen for a line through a hole; never loop forever
             raise GeometryError(f"cut: cannot split a block around a hole at y = {y:g} m")
         known = {tuple(c) for c in shapely.get_coordinates(face)}
@@ -415,18 +418,23 @@ def _fill_holes(faces, grid):
     return _share_points(done, np.unique(np.array(added), axis=0), 4 * grid)
 
 
-def _within(faces, region):
-    """bool[n]: which faces of a noded arrangement (shapely Polygons) lie in `region`.
-    A face lies wholly inside or wholly outside, up to snapping, so its share of area
-    inside decides: a representative point can land in a needle along the outline (a
-    joint that runs along an edge), within round-off of it, on either side."""
+def _within(faces, region, grid):
+    """bool[n]: which faces of a noded arrangement (shapely Polygons on the snapping
+    `grid`, m) lie in `region`.  A face lies wholly inside or wholly outside, up to
+    snapping, so its share of area inside decides: a representative point can land in a
+    needle along the outline (a joint that runs along an edge), within round-off of it,
+    on either side.  The overlay runs on the grid, about the region's corner: GEOS's
+    floating overlay once gave a needle at x = 5e5 m no area inside and none outside."""
     faces = np.asarray(faces, dtype=object)
     if not len(faces):
         return np.zeros(0, dtype=bool)
-    try:
-        share = shapely.area(shapely.intersection(faces, region))
-    except shapely.errors.GEOSException:  # a degenerate face: overlay on a fine grid
-        share = shapely.area(shapely.intersection(faces, region, grid_size=_grid(region)))
+    ref = np.array(region.bounds[:2])
+    ref = np.round(ref / grid) * grid  # a multiple of the grid: the shift is exact
+
+    def local(g):
+        return shapely.transform(g, lambda xy: xy - ref)
+
+    share = shapely.area(shapely.intersection(local(faces), local(region), grid_size=grid))
     return share > 0.5 * shapely.area(faces)
 
 
@@ -465,7 +473,7 @@ def _merge_slivers(faces, min_area, grid, outlines=()):
         return faces
     zone = np.zeros(len(faces), dtype=np.int64)
     for k, outline in enumerate(outlines):
-        zone |= _within(faces, outline).astype(np.int64) << k
+        zone |= _within(faces, outline, grid).astype(np.int64) << k
     tree = shapely.STRtree(faces)
     owner = np.arange(len(faces))  # face i now lives in faces[root(i)]
 

@@ -50,7 +50,8 @@ def as_polygon(vertices, name="polygon"):
         far = int(np.argmax(np.abs(v - origin).max(axis=1)))
         raise GeometryError(f"{name}: extent {extent:g} m (vertex {far} at {v[far].tolist()}) "
                             f"is too large; allowed: at most {MAX_EXTENT:g} m")
-    v = _drop_degenerate(v - origin)
+    kept = _drop_degenerate(v - origin)
+    given, v = v[kept], v[kept] - origin
     if len(v) < 3:
         raise GeometryError(f"{name}: zero area (needs at least 3 distinct, non-collinear "
                             f"vertices)")
@@ -70,17 +71,19 @@ def as_polygon(vertices, name="polygon"):
     scale = np.ptp(v, axis=0).max()
     if abs(area) <= 1e-12 * scale * scale:
         raise GeometryError(f"{name}: zero area")
-    v = v + origin
-    return v[::-1].copy() if area < 0 else v
+    # the vertices as given, not shifted and back: a vertex two blocks share (cut's
+    # output) must stay the same number in both, bit for bit
+    return given[::-1].copy() if area < 0 else given.copy()
 
 
 def _drop_degenerate(v):
-    """Remove repeated vertices and vertices on a straight line between neighbours, both
-    to round-off: within ROUND_OFF of the polygon's extent (`v` is taken about its own
-    corner).  A vertex merely near a straight line is a real, if flat, corner: dropping
-    it would leave a sliver of gap or overlap against a neighbour that has a corner there
-    (a joint ending on this block's edge), which next to a thin block is no small part
-    of it."""
+    """Indices of the vertices of `v` to keep: repeated vertices and vertices on a
+    straight line between neighbours go, both to round-off: within ROUND_OFF of the
+    polygon's extent (`v` is taken about its own corner).  A vertex merely near a
+    straight line is a real, if flat, corner: dropping it would leave a sliver of gap or
+    overlap against a neighbour that has a corner there (a joint ending on this block's
+    edge), which next to a thin block is no small part of it."""
+    index = np.arange(len(v))
     keep = True
     while keep and len(v) >= 3:
         tiny = ROUND_OFF * max(float(np.abs(v).max()), 1e-300)
@@ -93,8 +96,8 @@ def _drop_degenerate(v):
         drop = dup | straight
         keep = drop.any()
         if keep:
-            v = v[~drop] if not drop.all() else v[:0]
-    return v
+            v, index = (v[~drop], index[~drop]) if not drop.all() else (v[:0], index[:0])
+    return index
 
 
 def _first_self_intersection(v):

@@ -397,8 +397,12 @@ def test_cut_with_a_bad_outline(model):
 ], ids=["outside", "small"])
 def test_excavation_that_removes_nothing_warns(model, shape):
     before = snapshot(model)
-    with pytest.warns(RuntimeWarning, match="removes no block"):
+    with pytest.warns(RuntimeWarning) as record:
         gone = model.excavate(shape)
+    messages = [str(w.message) for w in record]
+    assert any("removes no block" in m for m in messages), messages
+    if isinstance(shape, shapely.Geometry):  # the small bite also straddles block 1
+        assert any("straddle the outline (e.g. block 1)" in m for m in messages), messages
     assert len(gone) == 0
     assert_unchanged(model, before)
 

@@ -171,9 +171,9 @@ def check_tiling(blocks, region):
         assert _area(v) > 0, f"block {k} not counter-clockwise"
         p = shapely.Polygon(v - ref)
         assert p.is_valid, (k, shapely.is_valid_reason(p))
-        stored = as_polygon(v)  # what add_blocks will store: the same, to round-off
-        assert stored.shape == v.shape, k
-        np.testing.assert_allclose(stored, v, rtol=0, atol=_resolution(region))
+        # what add_blocks will validate: the very same numbers, so that a vertex two
+        # blocks share stays one point (GEOS takes edges 1 ulp apart for overlapping)
+        np.testing.assert_array_equal(as_polygon(v), v, err_msg=f"block {k}")
         polys.append(p)
     polys = np.array(polys, dtype=object)
     areas = np.array([_area(v - ref) for v in blocks])
@@ -307,7 +307,8 @@ def test_model_takes_a_tiling_added_in_two_batches():
 @pytest.mark.parametrize("case", ["needle", "needle-at-a-corner", "needle-by-a-flat-corner",
                                   "hole-at-mine-coordinates", "tiny-coordinates", "sliver-spike",
                                   "twin-trace-sets", "joint-along-an-edge", "pocket-outside",
-                                  "pocket-outside-by-a-trace"])
+                                  "pocket-outside-by-a-trace", "shared-vertex-1-ulp-apart",
+                                  "twin-needle-at-mine-coordinates"])
 def test_cut_regressions_found_by_the_properties(case):
     """Valid input the properties above found cut to get wrong: a tiling the model then
     refused, or a blockdem error raised on a valid region ('please report', 'zero area',
@@ -383,6 +384,17 @@ def test_cut_regressions_found_by_the_properties(case):
                                       trace=0.025158035985030077, gap=0.0002080062468224119),
                           bd.JointSet(135.0, 0.02476009336548792,
                                       origin=(484.0242977218785, 714.5140344098518))], []
+    elif case == "shared-vertex-1-ulp-apart":  # as_polygon shifted each block and back
+        region = shapely.Polygon([(0.0, 1.0), (6.0, 1.0), (6.1875, -6.926515279942258e-08)])
+        sets, outlines = [bd.JointSet(dip=30.0, spacing=3.0)], []
+    elif case == "twin-needle-at-mine-coordinates":  # judged outside: GEOS gave it no area
+        region = shapely.Polygon([(500004.60497122037, -500002.0127629123),
+                                  (500003.1238991836, -500003.89005547215),
+                                  (500000.61306195264, -500004.8882995943),
+                                  (500001.67177881754, -499995.33760951494)])
+        o = (500005.73515723995, -499999.5087242512)
+        sets, outlines = [bd.JointSet(90.0, 2.136995788314409, origin=o),
+                          bd.JointSet(90.00000095498616, 2.136995788314409, origin=o)], []
     else:  # the split through a hole ended a snapping cell off its neighbour's edge
         x0, y0 = 500_000.0, 7_000_000.0
         tri = [(x0 + 1.0, y0), (x0 - 0.5, y0 + 0.8660254037844386),
