@@ -1,14 +1,17 @@
 """Polygon geometry of one block: validation, orientation, exact mass properties and the
 rounded-corner core.
 
-Everything here is plain NumPy on one polygon at a time; it runs when blocks are built,
-never inside a time step.  Imports nothing of blockdem but its errors.
+The functions on one polygon are plain NumPy; `polygon_properties` is the same
+arithmetic compiled over many polygons in CSR form, for adding thousands of blocks at
+once.  All of it runs when blocks are built, never inside a time step.  Imports nothing
+of blockdem but its errors.
 """
 
 import math
 
 import numpy as np
 import shapely
+from numba import njit
 
 from .errors import GeometryError
 
@@ -234,3 +237,182 @@ def max_rounding(v):
 
 def _cross(a, b):
     return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+
+
+# ---------------------------------------------------------------- many polygons at once
+@njit(cache=True, error_model="numpy")
+def polygon_properties(vert, start, density, rounding, relative, mass, centroid, inertia,
+                       area, radius, perimeter, reach, local, core, convex, corner_length,
+                       work):
+    """Everything `mass_properties`, `max_rounding`, `rounded_core` and `convex_corners`
+    give, for k counter-clockwise polygons at once; returns int64[k]: 0 for a good
+    polygon, 1 for zero area (mass_properties would raise), 2 for a rounding too large
+    for its edges (rounded_core would raise).
+
+    vert: float64[m, 2] (m) the polygons' vertices, polygon i at start[i]:start[i+1]
+    start: int64[k + 1]; density: kg/m^3
+    rounding: corner radius (m), or when `relative` its fraction of sqrt(area); either
+        is capped by the polygon's max_rounding
+    Written in place, per polygon: mass (kg), centroid[k, 2] (m), inertia (kg m^2)
+    about the centroid, area (m^2, mass / density), radius (m) the rounding used,
+    perimeter (m), reach (m) largest |vertex - centroid| + radius.
+    Per vertex: local[m, 2], core[m, 2] (m) polygon and rounded core about the centroid,
+    convex (bool), corner_length (m) 0.1 x the shorter adjacent edge.
+    work: float64[7, max vertices per polygon] scratch.
+
+    The arithmetic is the one-polygon functions' own, operation for operation, with
+    NumPy's pairwise summation for their sums, so both give the same numbers::
+
+          prev ---e_in---> v ---e_out---> next       edge j runs from vertex j to j + 1
+    """
+    k = len(start) - 1
+    status = np.zeros(k, dtype=np.int64)
+    cross, sx, sy, sxx, syy, edge, per_r = (work[0], work[1], work[2], work[3], work[4],
+                                            work[5], work[6])
+    for b in range(k):
+        lo, n = start[b], start[b + 1] - start[b]
+        # mass properties: triangles fanned from the first vertex (mass_properties);
+        # sxx, syy: terms of the second moments about x and y axes (ixx, iyy there)
+        x_shift, y_shift = vert[lo, 0], vert[lo, 1]
+        for j in range(n):
+            q = lo + (j + 1) % n
+            x0, y0 = vert[lo + j, 0] - x_shift, vert[lo + j, 1] - y_shift
+            x1, y1 = vert[q, 0] - x_shift, vert[q, 1] - y_shift
+            c = x0 * y1 - x1 * y0
+            cross[j] = c
+            sx[j] = (x0 + x1) * c
+            sy[j] = (y0 + y1) * c
+            sxx[j] = (y0 * y0 + y0 * y1 + y1 * y1) * c
+            syy[j] = (x0 * x0 + x0 * x1 + x1 * x1) * c
+        a = 0.5 * _pairwise_sum(cross, n)
+        if not (math.isfinite(a) and a != 0.0):
+            status[b] = 1
+            continue
+        cx = _pairwise_sum(sx, n) / (6.0 * a)
+        cy = _pairwise_sum(sy, n) / (6.0 * a)
+        polar = _pairwise_sum(sxx, n) / 12.0 + _pairwise_sum(syy, n) / 12.0 - a * (
+            cx * cx + cy * cy)
+        m, i = density * a, density * polar
+        if a < 0:
+            m, i = -m, -i
+        cx, cy = cx + x_shift, cy + y_shift
+        mass[b], inertia[b], area[b] = m, i, m / density
+        centroid[b, 0], centroid[b, 1] = cx, cy
+        # edges and the tangent length per unit radius of each corner (max_rounding)
+        for j in range(n):
+            p, v, q = lo + (j - 1) % n, lo + j, lo + (j + 1) % n
+            ex_in, ey_in = vert[v, 0] - vert[p, 0], vert[v, 1] - vert[p, 1]
+            ex_out, ey_out = vert[q, 0] - vert[v, 0], vert[q, 1] - vert[v, 1]
+            l_in = math.sqrt(ex_in * ex_in + ey_in * ey_in)
+            l_out = math.sqrt(ex_out * ex_out + ey_out * ey_out)
+            edge[j] = l_out
+            corner_length[v] = 0.1 * min(l_out, l_in)
+            convex[v] = ex_in * ey_out - ey_in * ex_out > 0
+            nx_in, ny_in = ex_in / l_in, ey_in / l_in
+            nx_out, ny_out = ex_out / l_out, ey_out / l_out
+            sin = abs(nx_in * ny_out - ny_in * nx_out)
+            cos = nx_in * nx_out + ny_in * ny_out
+            t = sin / (1.0 + cos) if cos >= 0 else (1.0 - cos) / sin
+            per_r[j] = t if not t < 1e-12 else 1e-12     # NaN stays NaN, as np.maximum
+        shortest = np.inf
+        for j in range(n):
+            t = edge[j] / (per_r[j] + per_r[(j + 1) % n])
+            if t < shortest or t != t:                   # NaN wins, as np.min
+                shortest = t
+                if t != t:
+                    break
+        cap = 0.4 * shortest
+        r = rounding * math.sqrt(area[b]) if relative else rounding
+        r = cap if cap < r else r                        # min(r, cap)
+        radius[b] = r
+        if r >= cap / 0.4:
+            status[b] = 2
+        perimeter[b] = _pairwise_sum(edge, n)
+        # rounded core: each corner moved in along its bisector (rounded_core)
+        far = 0.0
+        for j in range(n):
+            p, v, q = lo + (j - 1) % n, lo + j, lo + (j + 1) % n
+            ex_in, ey_in = vert[v, 0] - vert[p, 0], vert[v, 1] - vert[p, 1]
+            ex_out, ey_out = vert[q, 0] - vert[v, 0], vert[q, 1] - vert[v, 1]
+            l_in = math.sqrt(ex_in * ex_in + ey_in * ey_in)
+            l_out = math.sqrt(ex_out * ex_out + ey_out * ey_out)
+            tx_in, ty_in = ex_in / l_in, ey_in / l_in
+            tx_out, ty_out = ex_out / l_out, ey_out / l_out
+            if tx_in * tx_out + ty_in * ty_out >= 0:
+                snx, sny = -ty_in + -ty_out, tx_in + tx_out
+                ss = snx * snx + sny * sny
+                wx, wy = 2.0 * snx / ss, 2.0 * sny / ss
+            else:
+                turn = tx_in * ty_out - ty_in * tx_out
+                wx, wy = (tx_out - tx_in) / turn, (ty_out - ty_in) / turn
+            core[v, 0] = (vert[v, 0] + r * wx) - cx
+            core[v, 1] = (vert[v, 1] + r * wy) - cy
+            lx, ly = vert[v, 0] - cx, vert[v, 1] - cy
+            local[v, 0], local[v, 1] = lx, ly
+            d = math.sqrt(lx * lx + ly * ly)
+            if d > far or d != d:
+                far = d
+        reach[b] = far + r
+    return status
+
+
+@njit(cache=True)
+def _pairwise_sum(a, n):
+    """Sum of a[:n] in NumPy's order, so that sums here and in np.sum agree to the last
+    bit: runs of up to 128 summed by `_block_sum`, longer runs halved (at a multiple of
+    8) and the halves added, left + right.  The halving runs on an explicit stack, as a
+    cached numba function must not call itself."""
+    if n <= 128:
+        return _block_sum(a, 0, n)
+    lo_s = np.empty(192, dtype=np.int64)     # tasks: (start, length, combine?)
+    n_s = np.empty(192, dtype=np.int64)
+    join_s = np.empty(192, dtype=np.bool_)
+    values = np.empty(128)
+    top, nv = 1, 0
+    lo_s[0], n_s[0], join_s[0] = 0, n, False
+    while top:
+        top -= 1
+        lo, m, join = lo_s[top], n_s[top], join_s[top]
+        if join:
+            nv -= 1
+            values[nv - 1] = values[nv - 1] + values[nv]
+        elif m <= 128:
+            values[nv] = _block_sum(a, lo, m)
+            nv += 1
+        else:
+            half = m // 2
+            half -= half % 8
+            # popped in turn: left half, right half, then their sum
+            lo_s[top], n_s[top], join_s[top] = lo, m, True
+            lo_s[top + 1], n_s[top + 1], join_s[top + 1] = lo + half, m - half, False
+            lo_s[top + 2], n_s[top + 2], join_s[top + 2] = lo, half, False
+            top += 3
+    return values[0]
+
+
+@njit(cache=True)
+def _block_sum(a, lo, n):
+    """NumPy's pairwise_sum for n <= 128: in order below 8, else 8 running sums."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - n % 8:
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res

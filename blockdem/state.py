@@ -17,6 +17,8 @@ import enum
 
 import numpy as np
 
+from .errors import GeometryError
+
 
 class BlockFlag(enum.IntFlag):
     FIXED = 1      # infinite mass: moves only with a prescribed velocity
@@ -176,59 +178,76 @@ class Contacts:
         self.n = len(self.a)
 
 
+# corner rounding of a block when the model gives none: this fraction of sqrt(its area)
+AUTO_ROUNDING = 0.02
+
+
 def polygon_rows(polygons, density, rounding, joint, fixed):
     """Rows for Blocks.append from validated CCW polygons (float64[k, 2] each).
 
     density: kg/m^3; rounding: corner radius (m), or None for 2% of the block's
     size (sqrt of its area); either is capped so every edge keeps a straight part.
+    All polygons go through one compiled pass (geometry.polygon_properties), the same
+    arithmetic as the one-polygon functions.
     """
-    from .geometry import convex_corners, mass_properties, max_rounding, rounded_core
+    from .geometry import mass_properties, max_rounding, polygon_properties, rounded_core
 
-    rows = {name: [] for name in Blocks.ARRAYS2 + Blocks.PER_BLOCK + Blocks.PER_VERTEX}
-    rows["vertex_count"] = []
-    for v in polygons:
-        mass, centroid, inertia = mass_properties(v, density)
-        area = mass / density
-        r = 0.02 * np.sqrt(area) if rounding is None else rounding
-        r = min(r, max_rounding(v))
-        core = rounded_core(v, r)
-        edges = np.linalg.norm(np.roll(v, -1, axis=0) - v, axis=1)
-        local = v - centroid
-        _append_block(rows, centroid, mass, inertia, area, r, joint, fixed, DISC=False,
-                      local=local, core=core - centroid, convex=convex_corners(v),
-                      corner_length=0.1 * np.minimum(edges, np.roll(edges, 1)),
-                      perimeter=edges.sum(),
-                      reach=np.linalg.norm(local, axis=1).max())
-    return rows
+    k = len(polygons)
+    counts = np.fromiter((len(v) for v in polygons), dtype=np.int64, count=k)
+    start = np.zeros(k + 1, dtype=np.int64)
+    np.cumsum(counts, out=start[1:])
+    m = int(start[-1])
+    vert = (np.ascontiguousarray(np.concatenate(polygons), dtype=np.float64) if k
+            else np.zeros((0, 2)))
+    mass, inertia, area, radius, perimeter, reach = (np.empty(k) for _ in range(6))
+    centroid = np.empty((k, 2))
+    local, core = np.empty((m, 2)), np.empty((m, 2))
+    convex, corner_length = np.empty(m, dtype=np.bool_), np.empty(m)
+    work = np.empty((7, int(counts.max()) if k else 0))
+    status = polygon_properties(vert, start, float(density),
+                                AUTO_ROUNDING if rounding is None else float(rounding),
+                                rounding is None, mass, centroid, inertia, area, radius,
+                                perimeter, reach, local, core, convex, corner_length, work)
+    bad = np.flatnonzero(status)
+    if bad.size:
+        # the one-polygon functions raise their own error for it
+        v = polygons[bad[0]]
+        mass_properties(v, density)
+        rounded_core(v, radius[bad[0]])
+        raise GeometryError(f"block {bad[0]} of {k}: no mass properties or rounded core "
+                            f"(max_rounding {max_rounding(v):g} m)")
+    flags = BlockFlag.FRESH | (BlockFlag.FIXED if fixed else 0)
+    return _rows(centroid, mass, inertia, area, radius, perimeter, reach, int(flags), joint,
+                 fixed, counts, local, core, convex, corner_length)
 
 
 def disc_rows(centres, radii, density, joint, fixed):
     """Rows for Blocks.append of discs: one core point, rounding = radius; contacts of a
     disc carry its radius as contact length, so kn * r is the disc's spring (N/m)."""
-    rows = {name: [] for name in Blocks.ARRAYS2 + Blocks.PER_BLOCK + Blocks.PER_VERTEX}
-    rows["vertex_count"] = []
-    for c, r in zip(centres, radii):
-        mass = density * np.pi * r * r
-        zero = np.zeros((1, 2))
-        _append_block(rows, np.asarray(c, float), mass, 0.5 * mass * r * r, np.pi * r * r, r,
-                      joint, fixed, DISC=True, local=zero, core=zero, convex=[True],
-                      corner_length=[r], perimeter=2 * np.pi * r, reach=0.0)
-    return rows
+    c = np.asarray(centres, dtype=float).reshape(-1, 2)
+    r = np.asarray(radii, dtype=float).reshape(-1)
+    k = len(r)
+    mass = density * np.pi * r * r
+    zero = np.zeros((k, 2))
+    flags = BlockFlag.FRESH | BlockFlag.DISC | (BlockFlag.FIXED if fixed else 0)
+    return _rows(c, mass, 0.5 * mass * r * r, np.pi * r * r, r, 2 * np.pi * r, r, int(flags),
+                 joint, fixed, np.ones(k, dtype=np.int64), zero, zero, np.ones(k, dtype=np.bool_),
+                 r.copy())
 
 
-def _append_block(rows, centroid, mass, inertia, area, r, joint, fixed, DISC, local, core,
-                  convex, corner_length, perimeter, reach):
-    flags = BlockFlag.FRESH | (BlockFlag.DISC if DISC else 0) | (BlockFlag.FIXED if fixed else 0)
-    values = dict(pos=[centroid], vel=[[0.0, 0.0]], force=[[0.0, 0.0]], ext_force=[[0.0, 0.0]],
-                  ext_dipole=[[0.0, 0.0, 0.0]], pos0=[centroid], bbox=[[0.0, 0.0, 0.0, 0.0]], angle=0.0, omega=0.0,
-                  moment=0.0, ext_moment=0.0, mass=mass,
-                  inertia=inertia, inv_mass=0.0 if fixed else 1.0 / mass,
-                  inv_inertia=0.0 if fixed else 1.0 / inertia, radius=r, flags=int(flags),
-                  joint=joint, area=area, perimeter=perimeter, reach=reach + r)
-    for name, value in values.items():
-        rows[name].extend(value) if isinstance(value, list) else rows[name].append(value)
-    for name, value in dict(vert_local=local, core_local=core, vert_world=local + centroid,
-                            core_world=np.asarray(core) + centroid, convex=convex,
-                            corner_length=corner_length).items():
-        rows[name].extend(list(np.asarray(value)))
-    rows["vertex_count"].append(len(local))
+def _rows(centroid, mass, inertia, area, radius, perimeter, reach, flags, joint, fixed, counts,
+          local, core, convex, corner_length):
+    """The dict Blocks.append takes: k blocks at rest at their centroids (per-block
+    arrays of k, per-vertex arrays of sum(counts), vertices about the centroid)."""
+    k = len(mass)
+    at = np.repeat(centroid, counts, axis=0)
+    return dict(pos=centroid.copy(), vel=np.zeros((k, 2)), force=np.zeros((k, 2)),
+                ext_force=np.zeros((k, 2)), ext_dipole=np.zeros((k, 3)), pos0=centroid.copy(),
+                bbox=np.zeros((k, 4)), angle=np.zeros(k), omega=np.zeros(k), moment=np.zeros(k),
+                ext_moment=np.zeros(k), mass=mass, inertia=inertia,
+                inv_mass=np.zeros(k) if fixed else 1.0 / mass,
+                inv_inertia=np.zeros(k) if fixed else 1.0 / inertia, radius=radius,
+                flags=np.full(k, flags, dtype=np.int64), joint=np.full(k, joint, dtype=np.int64),
+                area=area, perimeter=perimeter, reach=reach, vert_local=local, core_local=core,
+                vert_world=local + at, core_world=core + at, convex=convex,
+                corner_length=corner_length, vertex_count=counts)
