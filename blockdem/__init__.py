@@ -14,6 +14,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 from .errors import (BlockdemError, GeometryError, InstabilityError,  # noqa: E402
                      MaterialError, OverlapError, TimeStepError)
 from .generate import JointSet, box, circle, cut, horseshoe  # noqa: E402
+from .integrate import Sleep  # noqa: E402
 from .materials import Coulomb, Rock  # noqa: E402
 from .model import ContactTable, History, Model, SolveResult  # noqa: E402
 from .plot import plot, plot_history, save_figure  # noqa: E402
@@ -24,6 +25,6 @@ __version__ = "0.1.0"
 __all__ = [
     "BlockdemError", "GeometryError", "InstabilityError", "MaterialError", "OverlapError",
     "TimeStepError", "JointSet", "box", "circle", "cut", "horseshoe", "Coulomb", "Rock",
-    "ContactTable", "History", "Model", "SolveResult", "ContactKind", "ContactState", "plot",
+    "ContactTable", "History", "Model", "Sleep", "SolveResult", "ContactKind", "ContactState", "plot",
     "plot_history", "save_figure",
 ]

@@ -9,11 +9,21 @@ with Cundall's local damping for static solutions: each component of the unbalan
 force is reduced by alpha * |F| in the direction opposing the velocity (Cundall 1987;
 UDEC's default alpha = 0.8).  With alpha = 0 and no dashpots the scheme conserves
 energy to second order in dt.
+
+Sleeping (`Sleep`): a free block whose unbalanced force and speed stay below thresholds
+for `steps` steps in a row stops being integrated (it keeps its place, velocity zero),
+and the narrow phase skips the contacts between two such blocks, whose geometry cannot
+have changed.  Its force is still summed every step, so it wakes as soon as a neighbour
+that moves, an excavation, a boundary load or a change of gravity pushes its unbalanced
+force above WAKE_FACTOR x the sleeping threshold.
 """
+
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
 
+from .errors import BlockdemError
 from .state import BlockFlag
 
 _FIXED = int(BlockFlag.FIXED)
@@ -27,11 +37,44 @@ _HOLD_SPIN = int(BlockFlag.HOLD_SPIN)
 SAFETY_FACTOR = 0.5
 # Total contact length a block can carry, as a multiple of its perimeter.
 CONTACT_LENGTH_BOUND = 1.25
+# A sleeping block wakes when its unbalanced force passes this multiple of the force
+# below which it fell asleep (hysteresis: no flickering at the threshold).
+WAKE_FACTOR = 2.0
+
+
+@dataclass(frozen=True)
+class Sleep:
+    """When blocks fall asleep (`Model.sleep = bd.Sleep()`; None, the default, is off).
+
+    ratio: a free block is quiet in a step when its unbalanced force is below `ratio` x
+           the mean applied force (the measure of Model.solve's ratio) and it moves less
+           than `ratio` x the typical elastic closure of a joint (mean applied force /
+           (kn x median block size)) per step;
+    steps: quiet steps in a row after which it falls asleep.
+
+    A sleeping block wakes when its unbalanced force exceeds WAKE_FACTOR x ratio x the
+    mean applied force, so the force left unbalanced on sleeping blocks stays below
+    2 x ratio: keep ratio well below the ratio a solve is asked for (the default 1e-6
+    against solve's 1e-5).  Sleeping is for static solutions: in dynamics a block at
+    rest in flight (at the top of a throw) is not quiet, as gravity acts on it, but a
+    slow wave below the thresholds is lost.
+    """
+
+    ratio: float = 1e-6
+    steps: int = 100
+
+    def __post_init__(self):
+        if not (isinstance(self.ratio, (int, float, np.floating)) and 0 < self.ratio < 1):
+            raise BlockdemError(f"Sleep: ratio = {self.ratio!r}; allowed: 0 < ratio < 1")
+        if (isinstance(self.steps, bool) or not isinstance(self.steps, (int, np.integer))
+                or self.steps < 1):
+            raise BlockdemError(f"Sleep: steps = {self.steps!r}; allowed: a whole number >= 1")
 
 
 @njit(cache=True, parallel=True)
 def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass, inv_mass,
-              inv_inertia, reach, flags, load, gravity, dt, alpha, energy):
+              inv_inertia, reach, flags, load, gravity, dt, alpha, energy, quiet,
+              sleep_force, sleep_speed, sleep_steps):
     """Advance every block one step in place; returns (max unbalanced force (N), mean
     applied force (N)) over free blocks not falling (DETACHED), the two halves of the
     static ratio.
@@ -48,6 +91,14 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
     and moving fixed blocks (1) and the work local damping takes out (3), each force
     times the mean of the old and new half-step velocities times dt, which is exactly
     the kinetic energy change of central differences.
+
+    quiet: int64[n] quiet steps in a row of each block, updated in place: a free block
+    with quiet >= sleep_steps is asleep and is not moved; a fixed block gets
+    sleep_steps when it does not move, else 0, so that quiet[i] >= sleep_steps always
+    means "did not move this step".  sleep_force (N), sleep_speed (m/s): the thresholds
+    of Sleep; sleep_steps = 0 turns sleeping off (quiet is then left alone).  A block
+    falls asleep in place (its velocity, put to zero, is counted as damped), and wakes
+    when its unbalanced force passes WAKE_FACTOR x sleep_force.
     """
     worst = 0.0
     applied = 0.0
@@ -62,6 +113,9 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
         if f & _REMOVED:
             continue
         if f & _FIXED:
+            if sleep_steps > 0:
+                still = vel[i, 0] == 0.0 and vel[i, 1] == 0.0 and omega[i] == 0.0
+                quiet[i] = sleep_steps if still else 0
             # a moving fixed block does work on the blocks it pushes
             boundary_work += -(force[i, 0] * vel[i, 0] + force[i, 1] * vel[i, 1]
                                + moment[i] * omega[i]) * dt
@@ -78,11 +132,16 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
             fy = 0.0
         if f & _HOLD_SPIN:
             m = 0.0
+        unbalanced = max(np.sqrt(fx * fx + fy * fy), abs(m) / reach[i])
         if not (f & _DETACHED):
-            worst = max(worst, max(np.sqrt(fx * fx + fy * fy), abs(m) / reach[i]))
+            worst = max(worst, unbalanced)
             applied += load[i] + mass[i] * np.sqrt(gravity[0] ** 2 + gravity[1] ** 2) + np.sqrt(
                 ext_force[i, 0] ** 2 + ext_force[i, 1] ** 2)
             n_free += 1
+        if sleep_steps > 0 and quiet[i] >= sleep_steps:
+            if unbalanced <= WAKE_FACTOR * sleep_force:
+                continue                        # asleep: stays where it is
+            quiet[i] = 0                        # woken by a neighbour or a load
         dx = 0.0
         dy = 0.0
         dm = 0.0
@@ -99,6 +158,22 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
         ux = 0.5 * (v0x + vel[i, 0]) * dt
         uy = 0.5 * (v0y + vel[i, 1]) * dt
         ut = 0.5 * (w0 + omega[i]) * dt
+        if sleep_steps > 0 and not (f & _DETACHED):
+            speed = np.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2) + abs(omega[i]) * reach[i]
+            if unbalanced <= sleep_force and speed <= sleep_speed:
+                quiet[i] += 1
+            else:
+                quiet[i] = 0
+            if quiet[i] >= sleep_steps:
+                # falls asleep where it is, taking no step; the kinetic energy it had
+                # goes to the damping slot of the ledger (I = m x inv_mass / inv_inertia
+                # holds under mass scaling too, which scales both alike)
+                inertia = mass[i] * inv_mass[i] / inv_inertia[i]
+                damping_work += 0.5 * (mass[i] * (v0x * v0x + v0y * v0y) + inertia * w0 * w0)
+                vel[i, 0] = 0.0
+                vel[i, 1] = 0.0
+                omega[i] = 0.0
+                continue
         gravity_work += mass[i] * (gravity[0] * ux + gravity[1] * uy)
         boundary_work += ext_force[i, 0] * ux + ext_force[i, 1] * uy + ext_moment[i] * ut
         damping_work += -(dx * ux + dy * uy + dm * ut)

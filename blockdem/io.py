@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import BlockdemError
+from .integrate import Sleep
 from .materials import Coulomb
 from .model import History, Model
 from .state import BlockFlag, Blocks, Contacts
@@ -279,19 +280,22 @@ CHECKPOINT_FORMAT = 1
 CHECKPOINT_SAVED = ("gravity", "rounding", "joints", "damping", "viscous", "time", "step",
                     "_blocks", "_contacts", "_pairs", "_candidates", "_groups",
                     "_relisted", "_broad_pos", "_broad_angle", "_broad_stale", "_skin", "_touch", "_user_dt", "_force_c",
-                    "_load", "_ratio", "_histories", "_insitu", "_relax", "_ledger")
+                    "_load", "_ratio", "_histories", "_insitu", "_relax", "_ledger",
+                    "sleep", "_applied", "_quiet")
 # Not saved: `_good`, the rollback state of an unstable run; every entry point (cycle,
 # run, solve) renews it before stepping, and a loaded model starts with its own state.
 # _good is the rollback state (load makes a new one); progress is a display choice
 CHECKPOINT_SKIPPED = ("_good", "progress", "threads", "_stage_times", "_clock", "_narrow_out",
-                      "_table_key", "_table_cache")
+                      "_table_key", "_table_cache", "_edges")
 
 _MODEL_FLOATS = ("damping", "viscous", "time", "_skin", "_touch", "_ratio")
 # Arrays saved as they are; one a Model of this version lacks is left out, and one a
 # file lacks keeps the Model's default (a checkpoint from before it existed).
 _MODEL_ARRAYS = ("gravity", "_pairs", "_candidates", "_groups", "_broad_pos", "_broad_angle",
-                 "_force_c", "_load", "_ledger")
+                 "_force_c", "_load", "_ledger", "_quiet")
 _MODEL_OPTIONAL = ("rounding", "_user_dt")     # float or None
+# Floats added after format 1 first shipped: a file without one keeps the default.
+_MODEL_LATER_FLOATS = ("_applied",)
 
 
 class _LoadedHistory(History):
@@ -341,8 +345,11 @@ def save_model(model, path):
     for name in _MODEL_ARRAYS:
         if hasattr(model, name):
             arrays[name] = getattr(model, name)
-    for name in _MODEL_FLOATS:
+    for name in _MODEL_FLOATS + _MODEL_LATER_FLOATS:
         arrays[name] = np.float64(getattr(model, name))
+    rule = model._sleep_rule()
+    meta["sleep"] = None if rule is None else {f.name: getattr(rule, f.name)
+                                               for f in dc_fields(rule)}
     for name in _MODEL_OPTIONAL:
         value = getattr(model, name)
         meta[name] = value is not None
@@ -477,6 +484,13 @@ def _build_model(data, meta):
             setattr(model, name, data[name])
     for name in _MODEL_FLOATS:
         setattr(model, name, float(data[name]))
+    for name in _MODEL_LATER_FLOATS:
+        if name in data:
+            setattr(model, name, float(data[name]))
+    if meta.get("sleep"):
+        model.sleep = Sleep(**meta["sleep"])
+    if len(model._quiet) != blocks.n:                   # a file from before sleeping
+        model._quiet = np.zeros(blocks.n, dtype=np.int64)
     for name in _MODEL_OPTIONAL:
         setattr(model, name, float(data[name]) if meta[name] else None)
     model.step = int(data["step"])

@@ -17,12 +17,12 @@ import shapely
 
 from .boundary import contact_forces, side_edges, stress_at, traction_loads
 from .contact.broad import broad_phase, max_travel, update_bbox
-from .contact.narrow import corner_candidates, narrow_phase, place_vertices
+from .contact.narrow import corner_candidates, edge_frames, narrow_phase, place_vertices
 from .contact.persist import (carry_slots, compact, contact_keys, inherit, key_width,
                               match_contacts)
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
 from .geometry import as_polygon
-from .integrate import SAFETY_FACTOR, integrate, mass_scaling, stable_dt
+from .integrate import SAFETY_FACTOR, Sleep, integrate, mass_scaling, stable_dt
 from .laws import OPENING_TOLERANCE, coulomb, gather_forces
 from .materials import Coulomb, Rock, joint_table
 from .progress import Stepping
@@ -175,6 +175,7 @@ class Model:
         self.progress = None        # progress bars: True, False, None (long loops on a tty)
         self.threads = None         # threads of the parallel kernels; None: by model size
         self.viscous = 0.0          # critical damping ratio of contact dashpots
+        self.sleep = None           # bd.Sleep (or True for its defaults): blocks at rest sleep
         self.time = 0.0
         self.step = 0
         self._blocks = Blocks()
@@ -193,6 +194,9 @@ class Model:
         self._force_c = np.zeros((0, 2))
         self._load = np.zeros(0)
         self._ratio = np.inf
+        self._applied = 0.0         # mean applied force of the last step (N), for sleeping
+        self._quiet = np.zeros(0, dtype=np.int64)   # quiet steps in a row, per block
+        self._edges = None          # edge directions (own frame, world) and lengths, derived
         self._good = None
         self._histories = {}
         self._insitu = None
@@ -244,6 +248,7 @@ class Model:
         b.inv_inertia[ids] = 0.0
         b.vel[ids] = np.asarray(velocity, dtype=float)
         b.omega[ids] = 0.0
+        self._wake(ids)
         self._changed()
 
     def set_velocity(self, ids_or_mask, velocity=(0.0, 0.0), spin=0.0):
@@ -258,6 +263,7 @@ class Model:
         before = self._kinetic_and_strain()[0]
         self._blocks.vel[ids] = v
         self._blocks.omega[ids] = spin
+        self._wake(ids)
         self._ledger[LEDGER.index("reference")] += self._kinetic_and_strain()[0] - before
 
     def free(self, ids_or_mask):
@@ -267,6 +273,7 @@ class Model:
         b.flags[ids] &= ~int(BlockFlag.FIXED)
         b.inv_mass[ids] = 1.0 / b.mass[ids]
         b.inv_inertia[ids] = 1.0 / b.inertia[ids]
+        self._wake(ids)
         self._changed()
 
     def _rock(self, rock):
@@ -330,6 +337,8 @@ class Model:
         ids = self._blocks.append(rows)
         n = self._blocks.n
         self._load = np.zeros(n)
+        self._quiet = np.concatenate([self._quiet, np.zeros(len(ids), dtype=np.int64)])
+        self._edges = None
         self._broad_pos = np.zeros((n, 2))
         self._broad_angle = np.zeros(n)
         self._changed()
@@ -338,6 +347,46 @@ class Model:
     def _changed(self):
         """Blocks or their fixity changed: redo the broad phase."""
         self._broad_stale = True
+
+    def _wake(self, ids=None):
+        """Wake blocks (all when ids is None): their motion was set by hand."""
+        if ids is None:
+            self._quiet[:] = 0
+        else:
+            self._quiet[ids] = 0
+
+    @property
+    def asleep(self):
+        """bool[n]: free blocks that are asleep (Model.sleep), not integrated this step."""
+        b = self._blocks
+        rule = self._sleep_rule()
+        if rule is None or len(self._quiet) != b.n:
+            return np.zeros(b.n, dtype=bool)
+        free = (b.flags & int(BlockFlag.FIXED | BlockFlag.REMOVED)) == 0
+        return _readonly(free & (self._quiet >= rule.steps))
+
+    def _sleep_rule(self):
+        """Model.sleep as a Sleep, or None when off."""
+        rule = self.sleep
+        if rule is None or rule is False:
+            return None
+        if rule is True:
+            return Sleep()
+        if not isinstance(rule, Sleep):
+            raise BlockdemError(f"Model.sleep must be a bd.Sleep, True or None, got "
+                                f"{type(rule).__name__}")
+        return rule
+
+    def _sleep_thresholds(self, dt):
+        """(force N, speed m/s, steps) of Sleep for this step; steps 0 when off."""
+        rule = self._sleep_rule()
+        if rule is None:
+            return 0.0, 0.0, 0
+        if len(self._quiet) != self._blocks.n:        # a checkpoint from before sleeping
+            self._quiet = np.zeros(self._blocks.n, dtype=np.int64)
+        size = self._skin / SKIN_FRACTION
+        closure = self._applied / (float(self._table()[:, :2].max()) * size)
+        return rule.ratio * self._applied, rule.ratio * closure / dt, rule.steps
 
     def _ids(self, ids_or_mask):
         """Block rows from ids or a boolean mask; a removed or unknown id raises."""
@@ -751,7 +800,8 @@ class Model:
             self._broad_phase()
         clock("broad")
         # 2. narrow phase: this step's contacts, continuing last step's histories
-        self._narrow_phase()
+        sleep_force, sleep_speed, sleep_steps = self._sleep_thresholds(dt)
+        self._narrow_phase(sleep_steps)
         c = self._contacts
         clock("narrow")
         # 3. contact laws
@@ -767,9 +817,10 @@ class Model:
         worst, applied = integrate(b.pos, b.vel, b.angle, b.omega, b.force, b.moment,
                                    ext_force, ext_moment, b.mass, inv_mass, inv_inertia,
                                    b.reach, b.flags, self._load, self.gravity, dt, alpha,
-                                   self._ledger)
-        place_vertices(b.pos, b.angle, b.vert_local, b.core_local, b.vert_start, b.vert_world,
-                       b.core_world)
+                                   self._ledger, self._quiet, sleep_force, sleep_speed,
+                                   sleep_steps)
+        self._applied = applied
+        self._place_vertices()
         self.time += dt
         self.step += 1
         b.flags &= ~int(BlockFlag.FRESH)
@@ -821,6 +872,24 @@ class Model:
             self._relax = None
         return b.ext_force + share * force, b.ext_moment + share * moment
 
+    def _edge_data(self):
+        """(own-frame directions, world directions, lengths) of the blocks' edges
+        (narrow.edge_frames), derived from the vertices when blocks were added or the
+        state was restored."""
+        b = self._blocks
+        if self._edges is None or len(self._edges[0]) != len(b.vert_local):
+            local, length = edge_frames(b.vert_start, b.vert_local, b.core_local)
+            self._edges = (local, np.empty_like(local), length)
+            self._place_vertices()
+        return self._edges
+
+    def _place_vertices(self):
+        """World vertices and edge directions where the blocks are now."""
+        b = self._blocks
+        local, world, _ = self._edge_data()
+        place_vertices(b.pos, b.angle, b.vert_local, b.core_local, b.vert_start, b.vert_world,
+                       b.core_world, local, world)
+
     def _travel(self):
         b = self._blocks
         return max_travel(b.pos, b.angle, self._broad_pos, self._broad_angle, b.reach, b.flags)
@@ -837,24 +906,31 @@ class Model:
         self._pairs = broad_phase(b.bbox, b.flags)
         # corners close enough to touch before the next broad phase: those within the
         # skin (blocks travel at most 0.375 skin each in the meantime)
+        _, edge_world, edge_length = self._edge_data()
         self._candidates, self._groups = corner_candidates(
-            self._pairs, b.vert_start, b.core_world, b.convex, b.radius, b.flags, b.bbox,
-            self._skin)
+            self._pairs, b.vert_start, b.core_world, edge_world, edge_length, b.convex, b.radius,
+            b.flags, b.bbox, self._skin)
         self._relisted = True
         self._broad_pos = b.pos.copy()
         self._broad_angle = b.angle.copy()
         self._broad_stale = False
 
-    def _narrow_phase(self):
+    def _narrow_phase(self, sleep_steps=0):
+        """This step's contacts; with sleeping on (sleep_steps > 0), the candidates of two
+        blocks that did not move keep last step's rows."""
         b, old = self._blocks, self._contacts
         tol = 0.25 * self._skin
         ints, floats = self._narrow_out
+        everything = self._relisted
         if len(ints) != 2 * len(self._candidates):     # the candidates were listed anew
             ints = np.empty((2 * len(self._candidates), 6), dtype=np.int64)
             floats = np.empty((2 * len(self._candidates), 6))
             self._narrow_out = (ints, floats)
-        narrow_phase(self._candidates, b.vert_start, b.core_world, b.vert_world, b.convex,
-                     b.corner_length, b.radius, b.flags, tol, ints, floats)
+            everything = True
+        _, edge_world, edge_length = self._edge_data()
+        narrow_phase(self._candidates, b.vert_start, b.core_world, b.vert_world, edge_world,
+                     edge_length, b.convex, b.corner_length, b.radius, b.flags, tol, ints, floats,
+                     self._quiet, sleep_steps, everything)
         new = Contacts()
         (new.a, new.b, new.corner, new.feature, new.kind, new.sub, new.slot, new.material,
          new.normal, new.point, new.gap, new.length) = compact(ints, floats, b.joint)
@@ -903,6 +979,8 @@ class Model:
         self._contacts.restore(contacts)
         self._force_c = np.zeros((self._contacts.n, 2))
         self._broad_stale = True
+        self._quiet = np.zeros(self._blocks.n, dtype=np.int64)
+        self._edges = None
         raise InstabilityError(
             f"run went unstable at step {step}: {why}; blocks {bad.tolist()} (fastest "
             f"{np.max(speed):.3g} m/s){deep}.  Likely cause: a time step ({dt:.3g} s) too "

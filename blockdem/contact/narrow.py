@@ -31,10 +31,13 @@ _COS_PARALLEL = np.cos(np.radians(PARALLEL_DEGREES))
 
 
 @njit(cache=True, parallel=True)
-def place_vertices(pos, angle, vert_local, core_local, vert_start, vert_world, core_world):
-    """World coordinates of polygon and core vertices (m), written in place.
+def place_vertices(pos, angle, vert_local, core_local, vert_start, vert_world, core_world,
+                   edge_local, edge_world):
+    """World coordinates of polygon and core vertices (m) and the directions of their
+    edges, written in place.
 
-    pos: float64[n, 2] (m); angle: float64[n] (rad); *_local, *_world: float64[m, 2] (m).
+    pos: float64[n, 2] (m); angle: float64[n] (rad); *_local, *_world: float64[m, 2] (m);
+    edge_local, edge_world: float64[m, 4] unit directions from edge_frames.
     """
     for i in prange(len(angle)):
         c = np.cos(angle[i])
@@ -46,14 +49,44 @@ def place_vertices(pos, angle, vert_local, core_local, vert_start, vert_world, c
             x, y = core_local[v, 0], core_local[v, 1]
             core_world[v, 0] = pos[i, 0] + c * x - s * y
             core_world[v, 1] = pos[i, 1] + s * x + c * y
+            for d in (0, 2):
+                x, y = edge_local[v, d], edge_local[v, d + 1]
+                edge_world[v, d] = c * x - s * y
+                edge_world[v, d + 1] = s * x + c * y
 
 
 @njit(cache=True)
-def _param(cx, cy, px, py, qx, qy):
-    """Parameter t of the projection of c on the line p -> q (0 at p, 1 at q)."""
-    ex = qx - px
-    ey = qy - py
-    return ((cx - px) * ex + (cy - py) * ey) / (ex * ex + ey * ey)
+def edge_frames(vert_start, vert_local, core_local):
+    """Unit direction and length of the edge from every vertex to the next, of the
+    polygon and of its rounded core, in the blocks' own frame (they only turn with the
+    block, so the narrow phase needs no square root or division per step for them).
+
+    Returns float64[m, 4] (polygon ux, uy, core ux, uy) and float64[m, 2] (polygon,
+    core length, m); a disc's single vertex gets zeros.
+    """
+    m = len(vert_local)
+    direction = np.zeros((m, 4))
+    length = np.zeros((m, 2))
+    for i in range(len(vert_start) - 1):
+        sa, ea = vert_start[i], vert_start[i + 1]
+        if ea - sa < 2:
+            continue
+        for v in range(sa, ea):
+            k = _next(v, sa, ea)
+            for d, xy in ((0, vert_local), (1, core_local)):
+                ex = xy[k, 0] - xy[v, 0]
+                ey = xy[k, 1] - xy[v, 1]
+                le = np.sqrt(ex * ex + ey * ey)
+                length[v, d] = le
+                direction[v, 2 * d] = ex / le
+                direction[v, 2 * d + 1] = ey / le
+    return direction, length
+
+
+@njit(cache=True)
+def _param(cx, cy, j, cw, ed, el):
+    """Parameter t of the projection of c on core edge j (0 at its start, 1 at its end)."""
+    return ((cx - cw[j, 0]) * ed[j, 2] + (cy - cw[j, 1]) * ed[j, 3]) / el[j, 1]
 
 
 @njit(cache=True)
@@ -72,53 +105,51 @@ def _prev(v, start, end):
 
 
 @njit(cache=True)
-def _side(cx, cy, px, py, qx, qy):
-    """Signed distance of c from the line p -> q, positive outside a CCW polygon."""
-    ex = qx - px
-    ey = qy - py
-    return ((cx - px) * ey - (cy - py) * ex) / np.sqrt(ex * ex + ey * ey)
+def _side(cx, cy, j, cw, ed):
+    """Signed distance of c from the line of core edge j, positive outside a CCW polygon."""
+    return (cx - cw[j, 0]) * ed[j, 3] - (cy - cw[j, 1]) * ed[j, 2]
 
 
 @njit(cache=True)
-def _shared_length(vw, e0, e1, f0, f1):
-    """Overlap (m) of edge e0->e1 with the antiparallel edge f0->f1, weighted by how
-    nearly antiparallel they are (1 when exactly, 0 beyond PARALLEL_DEGREES)."""
-    ex = vw[e1, 0] - vw[e0, 0]
-    ey = vw[e1, 1] - vw[e0, 1]
-    fx = vw[f1, 0] - vw[f0, 0]
-    fy = vw[f1, 1] - vw[f0, 1]
-    le = np.sqrt(ex * ex + ey * ey)
-    lf = np.sqrt(fx * fx + fy * fy)
-    cos = -(ex * fx + ey * fy) / (le * lf)
+def _shared_length(vw, ed, el, e, f):
+    """Overlap (m) of polygon edge e (from vertex e to the next) with the antiparallel
+    edge f, weighted by how nearly antiparallel they are (1 when exactly, 0 beyond
+    PARALLEL_DEGREES)."""
+    ux, uy = ed[f, 0], ed[f, 1]
+    cos = -(ed[e, 0] * ux + ed[e, 1] * uy)
     if cos <= _COS_PARALLEL:
         return 0.0
     weight = (cos - _COS_PARALLEL) / (1.0 - _COS_PARALLEL)
-    ux = fx / lf
-    uy = fy / lf
-    s0 = (vw[e0, 0] - vw[f0, 0]) * ux + (vw[e0, 1] - vw[f0, 1]) * uy
-    s1 = (vw[e1, 0] - vw[f0, 0]) * ux + (vw[e1, 1] - vw[f0, 1]) * uy
-    overlap = min(max(s0, s1), lf) - max(min(s0, s1), 0.0)
+    s0 = (vw[e, 0] - vw[f, 0]) * ux + (vw[e, 1] - vw[f, 1]) * uy
+    s1 = s0 - el[e, 0] * cos
+    overlap = min(max(s0, s1), el[f, 0]) - max(min(s0, s1), 0.0)
     return weight * max(overlap, 0.0)
 
 
 @njit(cache=True)
-def _nearest(cx, cy, sb, eb, b_disc, cw):
-    """Nearest feature of a core outline (vertices sb:eb of cw) to the point c:
-    (CORNER_EDGE, edge start) when it lies inside an edge, else (CORNER_CORNER, corner)."""
+def _nearest(cx, cy, sb, eb, b_disc, cw, ed, el):
+    """Nearest feature of a core outline (vertices sb:eb of cw, edge directions ed and
+    lengths el) to the point c: (CORNER_EDGE, edge start) when it lies inside an edge,
+    else (CORNER_CORNER, corner)."""
     if b_disc:
         return _CC, sb
     d2_best = np.inf
     feature = sb
-    t_best = 0.0
+    along_best = 0.0        # distance along the best edge of the foot of c
     for j in range(sb, eb):
-        k = _next(j, sb, eb)
-        t = _param(cx, cy, cw[j, 0], cw[j, 1], cw[k, 0], cw[k, 1])
-        tc = min(max(t, 0.0), 1.0)
-        qx = cw[j, 0] + tc * (cw[k, 0] - cw[j, 0])
-        qy = cw[j, 1] + tc * (cw[k, 1] - cw[j, 1])
-        d2 = (cx - qx) ** 2 + (cy - qy) ** 2
+        dx = cx - cw[j, 0]
+        dy = cy - cw[j, 1]
+        along = dx * ed[j, 2] + dy * ed[j, 3]
+        if along <= 0.0:
+            d2 = dx * dx + dy * dy
+        elif along >= el[j, 1]:
+            k = _next(j, sb, eb)
+            d2 = (cx - cw[k, 0]) ** 2 + (cy - cw[k, 1]) ** 2
+        else:
+            d2 = (dx * ed[j, 3] - dy * ed[j, 2]) ** 2
         if d2 < d2_best:
-            d2_best, feature, t_best = d2, j, t
+            d2_best, feature, along_best = d2, j, along
+    t_best = along_best / el[feature, 1]
     if _interior(t_best):
         return _CE, feature
     if t_best >= 1.0 - END_TOLERANCE:
@@ -127,7 +158,7 @@ def _nearest(cx, cy, sb, eb, b_disc, cw):
 
 
 @njit(cache=True)
-def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw):
+def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw, ed, el):
     """Whether corner i (centre c) against b's edge is the same touch as a corner of that
     edge against an edge of a at i: nearly parallel edges crossed by less than the
     rounding, where each corner projects inside the other's edge."""
@@ -136,32 +167,26 @@ def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw):
             continue
         if np.sqrt((cw[k, 0] - cx) ** 2 + (cw[k, 1] - cy) ** 2) > reach:
             continue
-        back_kind, back_feature = _nearest(cw[k, 0], cw[k, 1], sa, ea, a_disc, cw)
+        back_kind, back_feature = _nearest(cw[k, 0], cw[k, 1], sa, ea, a_disc, cw, ed, el)
         if back_kind == _CE and (back_feature == i or _next(back_feature, sa, ea) == i):
             return True
     return False
 
 
 @njit(cache=True)
-def _separation(cx, cy, radii, kind, feature, sb, eb, b_disc, convex, cw):
+def _separation(cx, cy, radii, kind, feature, sb, eb, b_disc, convex, cw, ed):
     """(gap, nx, ny) of corner centre c against `feature` of the core outline sb:eb:
     gap = distance to the feature - radii, signed (negative when overlapping)."""
     if kind == _CE:
-        k = _next(feature, sb, eb)
-        ex = cw[k, 0] - cw[feature, 0]
-        ey = cw[k, 1] - cw[feature, 1]
-        le = np.sqrt(ex * ex + ey * ey)
-        nx, ny = ey / le, -ex / le
+        nx, ny = ed[feature, 3], -ed[feature, 2]
         return (cx - cw[feature, 0]) * nx + (cy - cw[feature, 1]) * ny - radii, nx, ny
     dx = cx - cw[feature, 0]
     dy = cy - cw[feature, 1]
     d = np.sqrt(dx * dx + dy * dy)
     inside = False
     if not b_disc:
-        kp = _prev(feature, sb, eb)
-        kn = _next(feature, sb, eb)
-        s1 = _side(cx, cy, cw[kp, 0], cw[kp, 1], cw[feature, 0], cw[feature, 1])
-        s2 = _side(cx, cy, cw[feature, 0], cw[feature, 1], cw[kn, 0], cw[kn, 1])
+        s1 = _side(cx, cy, _prev(feature, sb, eb), cw, ed)
+        s2 = _side(cx, cy, feature, cw, ed)
         inside = max(s1, s2) < 0.0 if convex[feature] else min(s1, s2) < 0.0
     if d > 1e-300:
         nx, ny = dx / d, dy / d
@@ -173,8 +198,8 @@ def _separation(cx, cy, radii, kind, feature, sb, eb, b_disc, convex, cw):
 
 
 @njit(cache=True)
-def _touch(ia, ib, i, kind, feature, sub, vert_start, cw, vert_world, convex, corner_length,
-           radius, flags, tol, slot, out_i, out_f):
+def _touch(ia, ib, i, kind, feature, sub, vert_start, cw, vert_world, ed, el, convex,
+           corner_length, radius, flags, tol, slot, out_i, out_f):
     """Write the contact of corner i of ia against `feature` of ib if it is within `tol`
     and this side reports it; returns the next free row."""
     sa, ea = vert_start[ia], vert_start[ia + 1]
@@ -183,16 +208,17 @@ def _touch(ia, ib, i, kind, feature, sub, vert_start, cw, vert_world, convex, co
     b_disc = (flags[ib] & _DISC) != 0
     ra, rb = radius[ia], radius[ib]
     cx, cy = cw[i, 0], cw[i, 1]
-    gap, nx, ny = _separation(cx, cy, ra + rb, kind, feature, sb, eb, b_disc, convex, cw)
+    gap, nx, ny = _separation(cx, cy, ra + rb, kind, feature, sb, eb, b_disc, convex, cw, ed)
     if gap > tol:
         return slot
     if kind == _CE and _crossed(i, feature, cx, cy, ra + rb + tol, sa, ea, sb, eb, a_disc,
-                                convex, cw) and ia > ib:
+                                convex, cw, ed, el) and ia > ib:
         return slot                            # the same touch, reported by the lower id
     if kind == _CC and convex[feature]:
         # b's corner sees this touch too: ask it the very same question, so that the
         # two sides agree (round-off cannot make both skip it or both keep it)
-        back_kind, back_feature = _nearest(cw[feature, 0], cw[feature, 1], sa, ea, a_disc, cw)
+        back_kind, back_feature = _nearest(cw[feature, 0], cw[feature, 1], sa, ea, a_disc, cw,
+                                           ed, el)
         if back_kind == _CE:
             return slot                        # b reports it, corner against a's edge
         if back_feature == i and ia > ib:
@@ -201,19 +227,15 @@ def _touch(ia, ib, i, kind, feature, sub, vert_start, cw, vert_world, convex, co
     length = 0.0
     if not (a_disc or b_disc):
         ip = _prev(i, sa, ea)
-        inx = _next(i, sa, ea)
+        vw = vert_world
         if kind == _CE:
-            f0, f1 = feature, _next(feature, sb, eb)
-            length = 0.5 * (_shared_length(vert_world, ip, i, f0, f1)
-                            + _shared_length(vert_world, i, inx, f0, f1))
+            length = 0.5 * (_shared_length(vw, ed, el, ip, feature)
+                            + _shared_length(vw, ed, el, i, feature))
         else:
             kp = _prev(feature, sb, eb)
-            kn = _next(feature, sb, eb)
             length = 0.5 * (
-                max(_shared_length(vert_world, ip, i, kp, feature),
-                    _shared_length(vert_world, ip, i, feature, kn))
-                + max(_shared_length(vert_world, i, inx, kp, feature),
-                      _shared_length(vert_world, i, inx, feature, kn)))
+                max(_shared_length(vw, ed, el, ip, kp), _shared_length(vw, ed, el, ip, feature))
+                + max(_shared_length(vw, ed, el, i, kp), _shared_length(vw, ed, el, i, feature)))
         length = max(length, corner_length[i])
     elif a_disc:
         length = corner_length[i]
@@ -241,15 +263,16 @@ def _touch(ia, ib, i, kind, feature, sub, vert_start, cw, vert_world, convex, co
 
 
 @njit(cache=True)
-def corner_candidates(pairs, vert_start, core_world, convex, radius, flags, bbox, reach):
+def corner_candidates(pairs, vert_start, core_world, edge_world, edge_length, convex, radius,
+                      flags, bbox, reach):
     """Corners that may touch the other block of their pair before the next broad phase:
     every convex corner within `reach` (m) of the other block's outline.
 
-    pairs: int64[p, 2]; vertex arrays as in state.Blocks; bbox: float64[n, 4] (m) grown
+    pairs: int64[p, 2]; vertex arrays as in state.Blocks, edges from edge_frames; bbox: float64[n, 4] (m) grown
     boxes.  Returns (candidates int64[k, 3]: a, b, corner; groups int64[k, 2]: the range
     of candidates of the same pair), grouped by pair.
     """
-    cw = core_world
+    cw, ed, el = core_world, edge_world, edge_length
     out = np.empty((0, 3), dtype=np.int64)
     pair_of = np.empty(0, dtype=np.int64)
     count = 0
@@ -271,9 +294,9 @@ def corner_candidates(pairs, vert_start, core_world, convex, radius, flags, bbox
                     if (cx + slack < bbox[ib, 0] or cx - slack > bbox[ib, 2]
                             or cy + slack < bbox[ib, 1] or cy - slack > bbox[ib, 3]):
                         continue
-                    kind, feature = _nearest(cx, cy, sb, eb, b_disc, cw)
+                    kind, feature = _nearest(cx, cy, sb, eb, b_disc, cw, ed, el)
                     gap, nx, ny = _separation(cx, cy, radius[ia] + radius[ib], kind, feature,
-                                              sb, eb, b_disc, convex, cw)
+                                              sb, eb, b_disc, convex, cw, ed)
                     if gap <= reach:
                         if sweep == 1:
                             out[count, 0] = ia
@@ -292,27 +315,35 @@ def corner_candidates(pairs, vert_start, core_world, convex, radius, flags, bbox
 
 
 @njit(cache=True, parallel=True)
-def narrow_phase(candidates, vert_start, core_world, vert_world, convex, corner_length, radius,
-                 flags, tol, out_i, out_f):
+def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edge_length, convex,
+                 corner_length, radius, flags, tol, out_i, out_f, quiet, sleep_steps, everything):
     """This step's contacts of the candidate corners: gap below `tol` (m), written into
     out_i int64[2k, 6] (a, b, corner, feature, kind, sub) and out_f float64[2k, 6]
     (normal x, y, point x, y, gap, length), reused from step to step.
 
-    candidates: int64[k, 3] (a, b, corner) from corner_candidates.  Candidate k writes
+    candidates: int64[k, 3] (a, b, corner) from corner_candidates; edge_world,
+    edge_length from place_vertices and edge_frames.  Candidate k writes
     rows 2k (its contact) and 2k + 1 (a second edge of a reflex corner of b); a row
     without a contact has a = -1.
+
+    Unless `everything`, a candidate whose two blocks did not move in the last step
+    (quiet >= sleep_steps > 0: asleep, or fixed and still) keeps its rows of the last
+    step: neither block moved, so neither did its contact.
     """
     n = len(candidates)
-    cw = core_world
+    cw, ed, el = core_world, edge_world, edge_length
+    skip_still = sleep_steps > 0 and not everything
     for k in prange(n):
+        ia, ib, i = candidates[k, 0], candidates[k, 1], candidates[k, 2]
+        if skip_still and quiet[ia] >= sleep_steps and quiet[ib] >= sleep_steps:
+            continue
         out_i[2 * k, 0] = -1
         out_i[2 * k + 1, 0] = -1
-        ia, ib, i = candidates[k, 0], candidates[k, 1], candidates[k, 2]
         sb, eb = vert_start[ib], vert_start[ib + 1]
         cx, cy = cw[i, 0], cw[i, 1]
-        kind, feature = _nearest(cx, cy, sb, eb, (flags[ib] & _DISC) != 0, cw)
-        _touch(ia, ib, i, kind, feature, 0, vert_start, cw, vert_world, convex, corner_length,
-               radius, flags, tol, 2 * k, out_i, out_f)
+        kind, feature = _nearest(cx, cy, sb, eb, (flags[ib] & _DISC) != 0, cw, ed, el)
+        _touch(ia, ib, i, kind, feature, 0, vert_start, cw, vert_world, ed, el, convex,
+               corner_length, radius, flags, tol, 2 * k, out_i, out_f)
         if kind != _CE:
             continue
         # a corner nested in a reflex corner of b also touches that corner's other edge
@@ -320,7 +351,6 @@ def narrow_phase(candidates, vert_start, core_world, vert_world, convex, corner_
             reflex = feature if second != _next(feature, sb, eb) else second
             if convex[reflex] or second == feature:
                 continue
-            q = _next(second, sb, eb)
-            if _interior(_param(cx, cy, cw[second, 0], cw[second, 1], cw[q, 0], cw[q, 1])):
-                _touch(ia, ib, i, _CE, second, 1, vert_start, cw, vert_world, convex,
+            if _interior(_param(cx, cy, second, cw, ed, el)):
+                _touch(ia, ib, i, _CE, second, 1, vert_start, cw, vert_world, ed, el, convex,
                        corner_length, radius, flags, tol, 2 * k + 1, out_i, out_f)
