@@ -940,13 +940,13 @@ class Model:
             width = key_width(b.vert_start)
             source = match_contacts(
                 contact_keys(old.a, old.b, old.corner, old.sub, b.vert_start, b.n, width),
-                old.point,
+                old.feature, old.point,
                 contact_keys(new.a, new.b, new.corner, new.sub, b.vert_start, b.n, width),
-                new.point, width, reach)
+                new.feature, new.point, width, reach)
             self._relisted = False
         else:                     # same candidates: a contact keeps its slot
-            source = carry_slots(old.slot, old.point, new.slot, new.point, self._groups, reach,
-                                 2 * len(self._candidates))
+            source = carry_slots(old.slot, old.feature, old.point, new.slot, new.feature,
+                                 new.point, self._groups, reach, 2 * len(self._candidates))
         for name in ("un0", "us", "fn", "fs"):
             setattr(new, name, np.empty(new.n))
         new.state = np.empty(new.n, dtype=np.int64)

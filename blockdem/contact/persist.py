@@ -4,9 +4,12 @@ Runs right after the narrow phase.  Between two broad phases a contact is the ro
 its candidate corner (carry_slots: no search).  Across a broad phase, when the
 candidates are listed anew, a contact is keyed by its block pair and its corner
 (match_contacts), so the shear history survives as a corner slides from one edge to
-the next or over a corner.  Either way, a contact that is new but sits where a contact
-of the same pair sat last step (a flush corner handed from one block to the other)
-inherits that history too.  Unmatched old contacts are gone; unmatched new ones are new.
+the next or over a corner.  A corner nested in a reflex corner has two contacts (sub 0
+for the nearer edge, sub 1 for the other): when the nearer one changes, each keeps the
+history of its own edge, not of its row.  Either way, a contact that is new but sits
+where a contact of the same pair sat last step (a flush corner handed from one block to
+the other) inherits that history too.  Unmatched old contacts are gone; unmatched new
+ones are new.
 """
 
 import numpy as np
@@ -38,24 +41,34 @@ def contact_keys(a, b, corner, sub, vert_start, n_blocks, width):
 
 
 @njit(cache=True)
-def match_contacts(old_key, old_point, new_key, new_point, width, reach):
+def match_contacts(old_key, old_feature, old_point, new_key, new_feature, new_point, width,
+                   reach):
     """Row of the old contact each new contact continues, or -1.
 
-    old_key, new_key: int64[c_old], int64[c_new]; *_point: float64[c, 2] (m);
-    reach: float64[c_new] (m) how far a contact of the same pair may have moved and
-    still be the same one.  Exact keys first, then the nearest unclaimed contact of the
-    same pair within reach.
+    old_key, new_key: int64[c_old], int64[c_new]; *_feature: int64[c] vertex rows of
+    b's features; *_point: float64[c, 2] (m); reach: float64[c_new] (m) how far a
+    contact of the same pair may have moved and still be the same one.  In turn: the
+    same key and feature, the same corner's other sub-contact on the same feature, the
+    same key, then the nearest unclaimed contact of the same pair within reach.
     """
     order = np.argsort(old_key)
     sorted_key = old_key[order]
     source = np.full(len(new_key), -1, dtype=np.int64)
     claimed = np.zeros(len(old_key), dtype=np.bool_)
     n_old = len(old_key)
-    for c in range(len(new_key)):
-        k = np.searchsorted(sorted_key, new_key[c])
-        if k < n_old and sorted_key[k] == new_key[c]:
-            source[c] = order[k]
-            claimed[order[k]] = True
+    half = width // 2              # keys of a corner's sub 0 and sub 1 differ by this
+    for rule in range(3):
+        for c in range(len(new_key)):
+            if source[c] >= 0:
+                continue
+            key = new_key[c]
+            if rule == 1:
+                key = key - half if key % width >= half else key + half
+            k = np.searchsorted(sorted_key, key)
+            if k < n_old and sorted_key[k] == key and not claimed[order[k]]:
+                if rule == 2 or old_feature[order[k]] == new_feature[c]:
+                    source[c] = order[k]
+                    claimed[order[k]] = True
     for c in range(len(new_key)):
         if source[c] >= 0:
             continue
@@ -84,24 +97,31 @@ def _claim_nearest(rows, claimed, old_point, point, reach):
 
 
 @njit(cache=True)
-def carry_slots(old_slot, old_point, new_slot, new_point, groups, reach, n_slots):
+def carry_slots(old_slot, old_feature, old_point, new_slot, new_feature, new_point, groups,
+                reach, n_slots):
     """Row of the old contact each new contact continues, or -1, while the candidate
-    list is unchanged: the same slot, else the nearest unclaimed old contact of the same
-    pair within reach (m).
+    list is unchanged.  In turn: the same slot and feature, the other slot of the same
+    candidate corner with the same feature (its two edges in a reflex corner swapped
+    slots), the same slot, else the nearest unclaimed old contact of the same pair
+    within reach (m).
 
-    *_slot: int64[c] rows of narrow_phase's output; *_point: float64[c, 2] (m);
-    groups: int64[k, 2] candidate range of each candidate's pair; n_slots = 2k.
+    *_slot: int64[c] rows of narrow_phase's output; *_feature: int64[c] vertex rows of
+    b's features; *_point: float64[c, 2] (m); groups: int64[k, 2] candidate range of
+    each candidate's pair; n_slots = 2k.
     """
     row_of = np.full(n_slots, -1, dtype=np.int64)
     for r in range(len(old_slot)):
         row_of[old_slot[r]] = r
     claimed = np.zeros(len(old_slot), dtype=np.bool_)
     source = np.full(len(new_slot), -1, dtype=np.int64)
-    for c in range(len(new_slot)):
-        r = row_of[new_slot[c]]
-        if r >= 0:
-            source[c] = r
-            claimed[r] = True
+    for rule in range(3):
+        for c in range(len(new_slot)):
+            if source[c] >= 0:
+                continue
+            r = row_of[new_slot[c] ^ 1 if rule == 1 else new_slot[c]]
+            if r >= 0 and not claimed[r] and (rule == 2 or old_feature[r] == new_feature[c]):
+                source[c] = r
+                claimed[r] = True
     for c in range(len(new_slot)):
         if source[c] >= 0:
             continue
