@@ -49,18 +49,19 @@ class Sleep:
     ratio: a free block is quiet in a step when its unbalanced force is below `ratio` x
            the mean applied force (the measure of Model.solve's ratio) and it moves less
            than `ratio` x the typical elastic closure of a joint (mean applied force /
-           (kn x median block size)) per step;
+           (kn x median block size)) in a step;
     steps: quiet steps in a row after which it falls asleep.
 
-    A sleeping block wakes when its unbalanced force exceeds WAKE_FACTOR x ratio x the
-    mean applied force, so the force left unbalanced on sleeping blocks stays below
-    2 x ratio: keep ratio well below the ratio a solve is asked for (the default 1e-6
-    against solve's 1e-5).  Sleeping is for static solutions: in dynamics a block at
-    rest in flight (at the top of a throw) is not quiet, as gravity acts on it, but a
-    slow wave below the thresholds is lost.
+    A sleeping block wakes when its unbalanced force exceeds WAKE_FACTOR (2) x ratio x
+    the mean applied force.  Its unbalanced force counts in the static ratio like any
+    other, so within Model.solve(ratio=target) the ratio used is at most target /
+    (2 x WAKE_FACTOR): sleeping blocks can never hold a solve back from converging, and
+    the equilibrium it reports holds for them too.  The default 2.5e-6 is that bound
+    for solve's default target 1e-5.  Sleeping is meant for static solutions: in a
+    dynamic run a slow wave below the thresholds stops at sleeping blocks.
     """
 
-    ratio: float = 1e-6
+    ratio: float = 2.5e-6
     steps: int = 100
 
     def __post_init__(self):

@@ -24,7 +24,8 @@ OPENING_TOLERANCE = 1e-12
 
 @njit(cache=True, parallel=True)
 def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
-            pos, vel, omega, inv_mass, radius, table, dt, viscous, force_out, energy):
+            pos, vel, omega, inv_mass, radius, table, dt, viscous, force_out, energy, quiet,
+            wake_speed):
     """Coulomb slip law for every contact, in place.
 
     Contact arrays as in state.Contacts (c rows); block arrays pos, vel: float64[n, 2],
@@ -35,6 +36,9 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
     dashpots (4) and the strain energy a breaking bond releases (5).
     Returns the deepest overlap as a fraction of the two rounding radii: beyond 1 a
     corner has passed through the other block's core, and the geometry means nothing.
+    quiet: int64[n] quiet steps of each block (integrate.Sleep); wake_speed (m/s) > 0:
+    both blocks of a contact whose sides move apart faster than that are woken (their
+    quiet count zeroed: a neighbour moves), 0 = sleeping off.
 
         Fn = kn * L * (overlap + un0)              (compression positive)
         Fn < -T L          -> opens: Fn = Fs = 0, bond lost
@@ -68,6 +72,9 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
         vy = (vel[ia, 1] + omega[ia] * rax) - (vel[ib, 1] + omega[ib] * rbx)
         vn = vx * nx + vy * ny
         vs = vx * tx + vy * ty
+        if wake_speed > 0.0 and vx * vx + vy * vy > wake_speed * wake_speed:
+            quiet[ia] = 0       # several contacts may write the same 0: a benign race
+            quiet[ib] = 0
         dus = vs * dt
         row = table[material[c]]
         L = length[c]

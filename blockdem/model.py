@@ -22,7 +22,7 @@ from .contact.persist import (carry_slots, compact, contact_keys, inherit, key_w
                               match_contacts)
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
 from .geometry import as_polygon
-from .integrate import SAFETY_FACTOR, Sleep, integrate, mass_scaling, stable_dt
+from .integrate import SAFETY_FACTOR, WAKE_FACTOR, Sleep, integrate, mass_scaling, stable_dt
 from .laws import OPENING_TOLERANCE, coulomb, gather_forces
 from .materials import Coulomb, Rock, joint_table
 from .progress import Stepping
@@ -195,6 +195,7 @@ class Model:
         self._load = np.zeros(0)
         self._ratio = np.inf
         self._applied = 0.0         # mean applied force of the last step (N), for sleeping
+        self._solve_target = None   # the ratio the running solve() is after, else None
         self._quiet = np.zeros(0, dtype=np.int64)   # quiet steps in a row, per block
         self._edges = None          # edge directions (own frame, world) and lengths, derived
         self._good = None
@@ -384,9 +385,12 @@ class Model:
             return 0.0, 0.0, 0
         if len(self._quiet) != self._blocks.n:        # a checkpoint from before sleeping
             self._quiet = np.zeros(self._blocks.n, dtype=np.int64)
+        ratio = rule.ratio
+        if self._solve_target is not None:     # sleepers must not hold the solve back
+            ratio = min(ratio, self._solve_target / (2.0 * WAKE_FACTOR))
         size = self._skin / SKIN_FRACTION
         closure = self._applied / (float(self._table()[:, :2].max()) * size)
-        return rule.ratio * self._applied, rule.ratio * closure / dt, rule.steps
+        return ratio * self._applied, ratio * closure / dt, rule.steps
 
     def _ids(self, ids_or_mask):
         """Block rows from ids or a boolean mask; a removed or unknown id raises."""
@@ -526,17 +530,21 @@ class Model:
         moved = self._moved_threshold() if moved is None else moved
         steps = 0
         converged = False
-        with Stepping(None, "solve", self._show(progress, max_steps),
-                      self._thread_count()) as stepping:
-            while steps < max_steps and not converged:
-                self._cycle(dt, alpha, inv_mass, inv_inertia)
-                history[steps] = self._ratio
-                steps += 1
-                converged = self._ratio < ratio and self._relax is None
-                if steps % DETACH_CHECK_EVERY == 0:
-                    watch = self._mark_detached(watch, start, moved)
-                if stepping.tick(self.time, self._ratio):
-                    break
+        self._solve_target = float(ratio)
+        try:
+            with Stepping(None, "solve", self._show(progress, max_steps),
+                          self._thread_count()) as stepping:
+                while steps < max_steps and not converged:
+                    self._cycle(dt, alpha, inv_mass, inv_inertia)
+                    history[steps] = self._ratio
+                    steps += 1
+                    converged = self._ratio < ratio and self._relax is None
+                    if steps % DETACH_CHECK_EVERY == 0:
+                        watch = self._mark_detached(watch, start, moved)
+                    if stepping.tick(self.time, self._ratio):
+                        break
+        finally:
+            self._solve_target = None
         self._finish(stepping)
         result = self._report(converged, steps, ratio, history[:steps], start, moved)
         if not converged:
@@ -807,7 +815,8 @@ class Model:
         # 3. contact laws
         deepest = coulomb(c.a, c.b, c.normal, c.point, c.gap, c.length, c.material, c.un0, c.us,
                           c.fn, c.fs, c.state, b.pos, b.vel, b.omega, b.inv_mass, b.radius, table,
-                          dt, self.viscous, self._force_c, self._ledger)
+                          dt, self.viscous, self._force_c, self._ledger, self._quiet,
+                          WAKE_FACTOR * sleep_speed)
         clock("law")
         # 4. sum forces onto blocks
         gather_forces(c.a, c.b, c.point, self._force_c, b.pos, b.force, b.moment, self._load)
