@@ -13,7 +13,7 @@ ones are new.
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 
 def key_width(vert_start):
@@ -131,35 +131,53 @@ def carry_slots(old_slot, old_feature, old_point, new_slot, new_feature, new_poi
     return source
 
 
-@njit(cache=True)
+# Rows of the narrow phase's output per chunk of compact's parallel loop.
+_CHUNK = 4096
+
+
+@njit(cache=True, parallel=True)
 def compact(ints, floats, joint):
     """The rows of narrow_phase's output that hold a contact, as contact arrays:
     (a, b, corner, feature, kind, sub, slot, material, normal, point, gap, length);
-    material is the larger joint number of the two blocks (joint: int64[n])."""
-    n = 0
-    for r in range(len(ints)):
-        if ints[r, 0] >= 0:
-            n += 1
-    cols = np.empty((7, n), dtype=np.int64)
+    material is the larger joint number of the two blocks (joint: int64[n]).  Rows
+    keep their order; chunks of rows are counted, then filled, in parallel."""
+    chunks = (len(ints) + _CHUNK - 1) // _CHUNK
+    start = np.zeros(chunks + 1, dtype=np.int64)
+    for k in prange(chunks):
+        count = 0
+        for r in range(k * _CHUNK, min((k + 1) * _CHUNK, len(ints))):
+            if ints[r, 0] >= 0:
+                count += 1
+        start[k + 1] = count
+    for k in range(chunks):
+        start[k + 1] += start[k]
+    n = start[chunks]
+    a = np.empty(n, dtype=np.int64)
+    b = np.empty(n, dtype=np.int64)
+    corner = np.empty(n, dtype=np.int64)
+    feature = np.empty(n, dtype=np.int64)
+    kind = np.empty(n, dtype=np.int64)
+    sub = np.empty(n, dtype=np.int64)
+    slot = np.empty(n, dtype=np.int64)
     material = np.empty(n, dtype=np.int64)
     normal = np.empty((n, 2))
     point = np.empty((n, 2))
     gap = np.empty(n)
     length = np.empty(n)
-    c = 0
-    for r in range(len(ints)):
-        if ints[r, 0] < 0:
-            continue
-        for k in range(6):
-            cols[k, c] = ints[r, k]
-        cols[6, c] = r
-        material[c] = max(joint[ints[r, 0]], joint[ints[r, 1]])
-        normal[c, 0], normal[c, 1] = floats[r, 0], floats[r, 1]
-        point[c, 0], point[c, 1] = floats[r, 2], floats[r, 3]
-        gap[c], length[c] = floats[r, 4], floats[r, 5]
-        c += 1
-    return (cols[0].copy(), cols[1].copy(), cols[2].copy(), cols[3].copy(), cols[4].copy(),
-            cols[5].copy(), cols[6].copy(), material, normal, point, gap, length)
+    for k in prange(chunks):
+        c = start[k]
+        for r in range(k * _CHUNK, min((k + 1) * _CHUNK, len(ints))):
+            if ints[r, 0] < 0:
+                continue
+            a[c], b[c], corner[c] = ints[r, 0], ints[r, 1], ints[r, 2]
+            feature[c], kind[c], sub[c] = ints[r, 3], ints[r, 4], ints[r, 5]
+            slot[c] = r
+            material[c] = max(joint[ints[r, 0]], joint[ints[r, 1]])
+            normal[c, 0], normal[c, 1] = floats[r, 0], floats[r, 1]
+            point[c, 0], point[c, 1] = floats[r, 2], floats[r, 3]
+            gap[c], length[c] = floats[r, 4], floats[r, 5]
+            c += 1
+    return a, b, corner, feature, kind, sub, slot, material, normal, point, gap, length
 
 
 @njit(cache=True)
