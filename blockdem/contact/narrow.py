@@ -183,11 +183,12 @@ def _separation(cx, cy, radii, kind, feature, sb, eb, b_disc, convex, cw, ed):
     dx = cx - cw[feature, 0]
     dy = cy - cw[feature, 1]
     d = np.sqrt(dx * dx + dy * dy)
+    # c inside the core: only possible at a reflex corner, since the boundary point
+    # nearest to a point inside a convex corner's wedge lies on one of its edges
     inside = False
-    if not b_disc:
-        s1 = _side(cx, cy, _prev(feature, sb, eb), cw, ed)
-        s2 = _side(cx, cy, feature, cw, ed)
-        inside = max(s1, s2) < 0.0 if convex[feature] else min(s1, s2) < 0.0
+    if not (b_disc or convex[feature]):
+        inside = min(_side(cx, cy, _prev(feature, sb, eb), cw, ed),
+                     _side(cx, cy, feature, cw, ed)) < 0.0
     if d > 1e-300:
         nx, ny = dx / d, dy / d
     else:
