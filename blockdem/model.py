@@ -158,6 +158,11 @@ class Model:
     joint    : the Coulomb law of every contact (default Coulomb()).
     rounding : corner rounding radius (m); None rounds each block by 2% of its size.
                Capped per block so every edge keeps a straight part.
+
+    Settings that can be changed between runs: damping (cycle's local damping),
+    viscous (contact dashpots), threads, progress, dt, and sleep (None, or a bd.Sleep:
+    blocks at rest stop being integrated until a load or a neighbour moves them; see
+    Model.asleep).
     """
 
     def __init__(self, gravity=(0.0, -9.81), joint=None, rounding=None):
