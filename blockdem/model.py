@@ -189,7 +189,7 @@ class Model:
         self._candidates = np.zeros((0, 3), dtype=np.int64)   # corner a, block b, corner
         self._groups = np.zeros((0, 2), dtype=np.int64)       # candidate range of each pair
         self._relisted = True       # candidates listed anew since the last narrow phase
-        self._narrow_out = (np.empty((0, 6), dtype=np.int64), np.empty((0, 6)))  # reused
+        self._narrow_out = (np.empty(0, dtype=np.int64), np.empty((0, 6)))  # reused
         self._broad_pos = np.zeros((0, 2))
         self._broad_angle = np.zeros(0)
         self._broad_stale = True
@@ -934,20 +934,21 @@ class Model:
         blocks that did not move keep last step's rows."""
         b, old = self._blocks, self._contacts
         tol = 0.25 * self._skin
-        ints, floats = self._narrow_out
+        codes, floats = self._narrow_out
         everything = self._relisted
-        if len(ints) != 2 * len(self._candidates):     # the candidates were listed anew
-            ints = np.empty((2 * len(self._candidates), 6), dtype=np.int64)
+        if len(codes) != 2 * len(self._candidates):     # the candidates were listed anew
+            codes = np.empty(2 * len(self._candidates), dtype=np.int64)
             floats = np.empty((2 * len(self._candidates), 6))
-            self._narrow_out = (ints, floats)
+            self._narrow_out = (codes, floats)
             everything = True
         _, edge_world, edge_length = self._edge_data()
         narrow_phase(self._candidates, b.vert_start, b.core_world, b.vert_world, edge_world,
-                     edge_length, b.convex, b.corner_length, b.radius, b.flags, tol, ints, floats,
-                     self._quiet, sleep_steps, everything)
+                     edge_length, b.convex, b.corner_length, b.radius, b.flags, tol, codes,
+                     floats, self._quiet, sleep_steps, everything)
         new = Contacts()
         (new.a, new.b, new.corner, new.feature, new.kind, new.sub, new.slot, new.material,
-         new.normal, new.point, new.gap, new.length) = compact(ints, floats, b.joint)
+         new.normal, new.point, new.gap, new.length) = compact(codes, floats, self._candidates,
+                                                               b.joint)
         new.n = len(new.a)
         reach = b.radius[new.a] + b.radius[new.b] + tol
         if self._relisted:        # new candidates: find each contact by its key

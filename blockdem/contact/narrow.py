@@ -199,10 +199,10 @@ def _separation(cx, cy, radii, kind, feature, sb, eb, b_disc, convex, cw, ed):
 
 
 @njit(cache=True)
-def _touch(ia, ib, i, kind, feature, sub, vert_start, cw, vert_world, ed, el, convex,
-           corner_length, radius, flags, tol, slot, out_i, out_f):
+def _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
+           corner_length, radius, flags, tol, slot, out_code, out_f):
     """Write the contact of corner i of ia against `feature` of ib if it is within `tol`
-    and this side reports it; returns the next free row."""
+    and this side reports it, into row `slot` (code 2 x feature + kind, floats)."""
     sa, ea = vert_start[ia], vert_start[ia + 1]
     sb, eb = vert_start[ib], vert_start[ib + 1]
     a_disc = (flags[ia] & _DISC) != 0
@@ -242,12 +242,7 @@ def _touch(ia, ib, i, kind, feature, sub, vert_start, cw, vert_world, ed, el, co
         length = corner_length[i]
     else:
         length = min(corner_length[i], corner_length[sb])
-    out_i[slot, 0] = ia
-    out_i[slot, 1] = ib
-    out_i[slot, 2] = i
-    out_i[slot, 3] = feature
-    out_i[slot, 4] = kind
-    out_i[slot, 5] = sub
+    out_code[slot] = 2 * feature + kind
     out_f[slot, 0] = nx
     out_f[slot, 1] = ny
     # the point lies midway across the gap, at the corner's sharp vertex along the
@@ -317,15 +312,17 @@ def corner_candidates(pairs, vert_start, core_world, edge_world, edge_length, co
 
 @njit(cache=True, parallel=True)
 def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edge_length, convex,
-                 corner_length, radius, flags, tol, out_i, out_f, quiet, sleep_steps, everything):
+                 corner_length, radius, flags, tol, out_code, out_f, quiet, sleep_steps,
+                 everything):
     """This step's contacts of the candidate corners: gap below `tol` (m), written into
-    out_i int64[2k, 6] (a, b, corner, feature, kind, sub) and out_f float64[2k, 6]
-    (normal x, y, point x, y, gap, length), reused from step to step.
+    out_code int64[2k] (2 x feature + kind, the feature a vertex row of b) and out_f
+    float64[2k, 6] (normal x, y, point x, y, gap, length), reused from step to step.
+    The blocks and the corner are the candidate's, the sub-contact the row's parity.
 
     candidates: int64[k, 3] (a, b, corner) from corner_candidates; edge_world,
     edge_length from place_vertices and edge_frames.  Candidate k writes
     rows 2k (its contact) and 2k + 1 (a second edge of a reflex corner of b); a row
-    without a contact has a = -1.
+    without a contact has code -1.
 
     Unless `everything`, a candidate whose two blocks did not move in the last step
     (quiet >= sleep_steps > 0: asleep, or fixed and still) keeps its rows of the last
@@ -338,13 +335,13 @@ def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edg
         ia, ib, i = candidates[k, 0], candidates[k, 1], candidates[k, 2]
         if skip_still and quiet[ia] >= sleep_steps and quiet[ib] >= sleep_steps:
             continue
-        out_i[2 * k, 0] = -1
-        out_i[2 * k + 1, 0] = -1
+        out_code[2 * k] = -1
+        out_code[2 * k + 1] = -1
         sb, eb = vert_start[ib], vert_start[ib + 1]
         cx, cy = cw[i, 0], cw[i, 1]
         kind, feature = _nearest(cx, cy, sb, eb, (flags[ib] & _DISC) != 0, cw, ed, el)
-        _touch(ia, ib, i, kind, feature, 0, vert_start, cw, vert_world, ed, el, convex,
-               corner_length, radius, flags, tol, 2 * k, out_i, out_f)
+        _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
+               corner_length, radius, flags, tol, 2 * k, out_code, out_f)
         if kind != _CE:
             continue
         # a corner nested in a reflex corner of b also touches that corner's other edge
@@ -353,5 +350,5 @@ def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edg
             if convex[reflex] or second == feature:
                 continue
             if _interior(_param(cx, cy, second, cw, ed, el)):
-                _touch(ia, ib, i, _CE, second, 1, vert_start, cw, vert_world, ed, el, convex,
-                       corner_length, radius, flags, tol, 2 * k + 1, out_i, out_f)
+                _touch(ia, ib, i, _CE, second, vert_start, cw, vert_world, ed, el, convex,
+                       corner_length, radius, flags, tol, 2 * k + 1, out_code, out_f)

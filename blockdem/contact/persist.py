@@ -136,17 +136,19 @@ _CHUNK = 4096
 
 
 @njit(cache=True, parallel=True)
-def compact(ints, floats, joint):
+def compact(codes, floats, candidates, joint):
     """The rows of narrow_phase's output that hold a contact, as contact arrays:
     (a, b, corner, feature, kind, sub, slot, material, normal, point, gap, length);
+    row r belongs to candidate r // 2 (a, b, corner) and is its sub-contact r % 2;
     material is the larger joint number of the two blocks (joint: int64[n]).  Rows
     keep their order; chunks of rows are counted, then filled, in parallel."""
-    chunks = (len(ints) + _CHUNK - 1) // _CHUNK
+    rows = len(codes)
+    chunks = (rows + _CHUNK - 1) // _CHUNK
     start = np.zeros(chunks + 1, dtype=np.int64)
     for k in prange(chunks):
         count = 0
-        for r in range(k * _CHUNK, min((k + 1) * _CHUNK, len(ints))):
-            if ints[r, 0] >= 0:
+        for r in range(k * _CHUNK, min((k + 1) * _CHUNK, rows)):
+            if codes[r] >= 0:
                 count += 1
         start[k + 1] = count
     for k in range(chunks):
@@ -166,13 +168,14 @@ def compact(ints, floats, joint):
     length = np.empty(n)
     for k in prange(chunks):
         c = start[k]
-        for r in range(k * _CHUNK, min((k + 1) * _CHUNK, len(ints))):
-            if ints[r, 0] < 0:
+        for r in range(k * _CHUNK, min((k + 1) * _CHUNK, rows)):
+            if codes[r] < 0:
                 continue
-            a[c], b[c], corner[c] = ints[r, 0], ints[r, 1], ints[r, 2]
-            feature[c], kind[c], sub[c] = ints[r, 3], ints[r, 4], ints[r, 5]
+            q = r // 2
+            a[c], b[c], corner[c] = candidates[q, 0], candidates[q, 1], candidates[q, 2]
+            feature[c], kind[c], sub[c] = codes[r] // 2, codes[r] % 2, r % 2
             slot[c] = r
-            material[c] = max(joint[ints[r, 0]], joint[ints[r, 1]])
+            material[c] = max(joint[a[c]], joint[b[c]])
             normal[c, 0], normal[c, 1] = floats[r, 0], floats[r, 1]
             point[c, 0], point[c, 1] = floats[r, 2], floats[r, 3]
             gap[c], length[c] = floats[r, 4], floats[r, 5]
