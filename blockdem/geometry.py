@@ -1,10 +1,11 @@
 """Polygon geometry of one block: validation, orientation, exact mass properties and the
-rounded-corner core.
+rounded-corner core; and the overlap test of blocks being added.
 
-The functions on one polygon are plain NumPy; `polygon_properties` is the same
-arithmetic compiled over many polygons in CSR form, for adding thousands of blocks at
-once.  All of it runs when blocks are built, never inside a time step.  Imports nothing
-of blockdem but its errors.
+The functions on one polygon are plain NumPy; `as_polygons` and `polygon_properties`
+are the same arithmetic over many polygons in CSR form, for adding thousands of blocks
+at once, and `first_overlap` checks new blocks against those already there.  All of it
+runs when blocks are built, never inside a time step.  Imports nothing of blockdem but
+its errors.
 """
 
 import math
@@ -237,6 +238,248 @@ def max_rounding(v):
 
 def _cross(a, b):
     return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+
+
+# ---------------------------------------------------------------- validating many polygons
+def as_polygons(polygons, first=0):
+    """`as_polygon` of every polygon, named "block {first + k}", checked all at once:
+    the list `[as_polygon(vertices of p, f"block {first + k}") for k, p in
+    enumerate(polygons)]`, p an (n, 2) sequence or a shapely Polygon (its exterior).
+    See `as_polygons_and_shapes`, which also gives their shapely Polygons."""
+    return as_polygons_and_shapes(polygons, first)[0]
+
+
+def as_polygons_and_shapes(polygons, first=0):
+    """(list of float64[n_k, 2], object[k] of shapely Polygons): what `as_polygons` gives,
+    and a shapely Polygon of each result, equal to shapely.Polygon(result), built in one
+    call.
+
+    as_polygon's checks run over all the polygons at once in CSR form: finite
+    coordinates, extent, repeated or collinear vertices, GEOS validity (one
+    shapely.is_valid over all), orientation and zero area.  A polygon that does not pass
+    them plainly (a bad one, but also a good one with a vertex to drop or an area close
+    to the zero-area limit) goes through as_polygon itself, in order, so the results and
+    the first error raised, its type and message, are as_polygon's.  The arrays that
+    pass plainly are views into one buffer.
+    """
+    polygons = list(polygons)
+    out = [None] * len(polygons)
+    plain, arrays = [], []
+    for k, p in enumerate(polygons):
+        try:
+            v = np.asarray(_exterior(p), dtype=float)
+        except Exception:  # as_polygon says what is wrong with it, in its turn
+            continue
+        if v.ndim == 2 and v.shape[1] == 2 and len(v) >= 3:
+            plain.append(k)
+            arrays.append(v)
+    if arrays:
+        for k, v in zip(plain, _plain_polygons(arrays)):
+            out[k] = v
+    for k, p in enumerate(polygons):
+        if out[k] is None:
+            out[k] = as_polygon(_exterior(p), name=f"block {first + k}")
+    if not out:
+        return out, np.empty(0, dtype=object)
+    counts = np.array([len(v) for v in out])
+    shapes = shapely.polygons(shapely.linearrings(
+        np.concatenate(out), indices=np.repeat(np.arange(len(out)), counts)))
+    return out, shapes
+
+
+def _exterior(p):
+    """Vertex coordinates of a shapely Polygon (its exterior, closed), else p as given."""
+    if isinstance(p, shapely.Polygon):
+        return np.asarray(p.exterior.coords)
+    return p
+
+
+def _plain_polygons(arrays):
+    """as_polygon(v) for each v of `arrays` (float64[n >= 3, 2]) that passes all its
+    checks with nothing to drop but a closing vertex and an area clear of the zero-area
+    limit, else None; computed over all of them at once, operation for operation as
+    as_polygon does for one (the sums aside: see the area test)."""
+    counts = np.array([len(v) for v in arrays], dtype=np.int64)
+    vert = np.concatenate(arrays)
+    start = _starts(counts)
+    with np.errstate(all="ignore"):     # bad polygons are along, and found below
+        ok = np.logical_and.reduceat(np.isfinite(vert).all(axis=1), start[:-1])
+        last = start[1:] - 1
+        closed = (vert[start[:-1]] == vert[last]).all(axis=1)
+        if closed.any():                # a closed ring repeats its first vertex
+            keep = np.ones(len(vert), dtype=bool)
+            keep[last[closed]] = False
+            vert, counts = vert[keep], counts - closed
+            start = _starts(counts)
+        ok &= counts >= 3
+        owner = np.repeat(np.arange(len(counts)), counts)
+        lo = np.minimum.reduceat(vert, start[:-1])
+        extent = (np.maximum.reduceat(vert, start[:-1]) - lo).max(axis=1)
+        ok &= (extent <= MAX_EXTENT) & (extent >= MIN_EXTENT)
+        # about each polygon's corner, as as_polygon works
+        loc = vert - lo[owner]
+        index = np.arange(len(vert))
+        at = index - start[owner]
+        prev = np.where(at == 0, index + counts[owner] - 1, index - 1)
+        nxt = np.where(at == counts[owner] - 1, start[owner], index + 1)
+        # _drop_degenerate's first pass: a polygon with anything to drop goes the slow way
+        tiny = ROUND_OFF * np.maximum(np.maximum.reduceat(np.abs(loc).max(axis=1), start[:-1]),
+                                      1e-300)[owner]
+        e1, e2 = loc - loc[prev], loc[nxt] - loc
+        cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+        chord = np.linalg.norm(loc[nxt] - loc[prev], axis=1)
+        dup = np.linalg.norm(e1, axis=1) <= tiny
+        straight = (np.abs(cross) <= tiny * chord) & (np.einsum("ij,ij->i", e1, e2) > 0)
+        ok &= ~np.logical_or.reduceat(dup | straight, start[:-1])
+        # signed_area's terms, summed here in another order: each sum is within
+        # (n - 1) eps / 2 x sum |terms| of the exact one, so a polygon whose area is
+        # within twice that of the zero-area limit (or of zero: its orientation) goes
+        # the slow way, and the rest are judged as signed_area would judge them
+        terms = loc[:, 0] * loc[nxt, 1] - loc[nxt, 0] * loc[:, 1]
+        area = 0.5 * np.add.reduceat(terms, start[:-1])
+        slack = counts * np.finfo(float).eps * np.add.reduceat(np.abs(terms), start[:-1])
+        scale = (np.maximum.reduceat(loc, start[:-1]) - np.minimum.reduceat(loc, start[:-1])).max(
+            axis=1)
+        ok &= np.abs(area) > 1e-12 * scale * scale + slack
+    # GEOS validity of the shifted outlines as given, one call over those still good
+    sel = ok[owner]
+    if ok.any():
+        rank = np.cumsum(ok) - 1
+        rings = shapely.linearrings(loc[sel], indices=rank[owner[sel]])
+        ok[ok] = shapely.is_valid(shapely.polygons(rings))
+        sel = ok[owner]
+    # the vertices as given (see as_polygon), each clockwise one reversed
+    flip = (area < 0)[owner]
+    gather = np.where(flip, start[owner] + start[owner + 1] - 1 - index, index)[sel]
+    given = vert[gather]
+    kept = np.flatnonzero(ok)
+    ends = np.cumsum(counts[kept]).tolist()
+    result = [None] * len(arrays)
+    for k, lo, hi in zip(kept.tolist(), [0] + ends[:-1], ends):
+        result[k] = given[lo:hi]
+    return result
+
+
+def _starts(counts):
+    """int64[k + 1] CSR offsets of rows of `counts` entries."""
+    start = np.zeros(len(counts) + 1, dtype=np.int64)
+    np.cumsum(counts, out=start[1:])
+    return start
+
+
+# ---------------------------------------------------------------- overlap of new blocks
+# Sides of the outline shapely.Point.buffer(r, 32) gives a disc (4 x 32): the overlap
+# test takes a disc for that polygon, and the median block size counts its area.
+DISC_OUTLINE_SIDES = 128
+
+
+def first_overlap(shapes, first, vert_world, vert_start, polygon, disc, pos, radius, tolerance):
+    """The first new shape that overlaps another new one or an old block by more than
+    `tolerance` x the median block size: (a, b, common) with a = first + its index, b < a
+    the id of the other and common (m^2) the area they share; None when none does.
+
+    shapes: shapely Polygons, the new blocks where they will be (m), ids first, first + 1..
+    vert_world: float64[m, 2] (m) old blocks' vertices, block i at
+        vert_start[i]:vert_start[i + 1] (int64[n + 1], every block at least one vertex)
+    polygon, disc: bool[n] the old blocks to test, polygons and discs (the live ones)
+    pos: float64[n, 2] (m) disc centres; radius: float64[n] (m) disc radii
+    tolerance: fraction of the median sqrt(area) of all outlines, old and new
+
+    Each outline is shrunk by that size and the shrunk ones must not meet, so blocks that
+    share an edge (up to round-off) pass and real overlaps do not; all of it about a
+    common origin, the new shapes' lower-left corner, so that mine coordinates (x ~ 5e5
+    m) keep their digits.  A disc's outline is shapely.Point(c).buffer(r, 32).  Only
+    old blocks whose bounding box comes within the tolerance of a new shape's get an
+    outline built and shrunk; the median counts all, measured as shapely.area measures
+    their outlines (polygons to the bit, discs by the 128-gon's area).  "First": the
+    lowest a, then the lowest b.
+    """
+    shapes = np.asarray(shapes, dtype=object).reshape(-1)
+    olds, discs = np.flatnonzero(polygon), np.flatnonzero(disc)
+    if len(shapes) == 0 or len(olds) + len(discs) + len(shapes) < 2:
+        return None
+    origin = shapely.bounds(shapes).min(axis=0)[:2]
+    new = shapely.transform(shapes, lambda xy: xy - origin)
+    size = np.empty(len(olds))
+    _outline_areas(vert_world, vert_start, olds, origin[0], origin[1], size)
+    sides = DISC_OUTLINE_SIDES
+    disc_size = 0.5 * sides * math.sin(2.0 * math.pi / sides) * radius[discs] * radius[discs]
+    size = np.concatenate([size, disc_size, shapely.area(new)])
+    tol = tolerance * float(np.median(np.sqrt(size)))
+    near_olds, near_discs = _near(shapes, tol, vert_world, vert_start, olds, discs, pos, radius)
+    # outlines of the old blocks near, as Model builds them, moved by the same numbers
+    counts = np.diff(vert_start)[near_olds]
+    at = np.repeat(vert_start[near_olds] - _starts(counts)[:-1], counts) + np.arange(counts.sum())
+    old = shapely.polygons(shapely.linearrings(
+        vert_world[at] - origin, indices=np.repeat(np.arange(len(near_olds)), counts)))
+    circles = shapely.transform(shapely.buffer(shapely.points(pos[near_discs]), radius[near_discs],
+                                              quad_segs=32), lambda xy: xy - origin)
+    local = np.concatenate([np.atleast_1d(old), np.atleast_1d(circles), new])
+    ids = np.concatenate([near_olds, near_discs, first + np.arange(len(shapes))])
+    n_old = len(local) - len(shapes)
+    shrunk = shapely.buffer(local, -tol, join_style="mitre")
+    i, j = shapely.STRtree(shrunk).query(shrunk[n_old:], predicate="intersects")
+    i = i + n_old
+    keep = ids[j] < ids[i]
+    if not keep.any():
+        return None
+    i, j = i[keep], j[keep]
+    a = ids[i].min()
+    b = ids[j[ids[i] == a]].min()
+    i, j = np.flatnonzero(ids == a)[0], np.flatnonzero(ids == b)[0]
+    common = float(shapely.area(shapely.intersection(local[i], local[j])))
+    return int(a), int(b), common
+
+
+def _near(shapes, reach, vert_world, vert_start, olds, discs, pos, radius):
+    """Those of `olds` (polygon ids) and `discs` (disc ids) whose bounding box comes
+    within `reach` (m) of a shape's: int64 ids, ascending."""
+    boxes = np.empty((len(olds) + len(discs), 4))
+    if len(olds):
+        starts = vert_start[:-1]
+        boxes[:len(olds), :2] = np.minimum.reduceat(vert_world, starts)[olds]
+        boxes[:len(olds), 2:] = np.maximum.reduceat(vert_world, starts)[olds]
+    boxes[len(olds):, :2] = pos[discs] - radius[discs, None]
+    boxes[len(olds):, 2:] = pos[discs] + radius[discs, None]
+    boxes[:, :2] -= reach
+    boxes[:, 2:] += reach
+    bounds = shapely.bounds(shapes)
+    # first against all new shapes' box, then one by one
+    lo, hi = bounds[:, :2].min(axis=0), bounds[:, 2:].max(axis=0)
+    inside = np.flatnonzero((boxes[:, :2] <= hi).all(axis=1) & (boxes[:, 2:] >= lo).all(axis=1))
+    if len(inside):
+        hit, _ = shapely.STRtree(shapes).query(shapely.box(*boxes[inside].T))
+        inside = inside[np.unique(hit)]
+    ids = np.concatenate([olds, discs])[inside]
+    is_old = inside < len(olds)
+    return ids[is_old], ids[~is_old]
+
+
+@njit(cache=True)
+def _outline_areas(vert, start, ids, ox, oy, out):
+    """Area (m^2) of the outline of each block of `ids` moved by (-ox, -oy), bit for bit
+    what shapely.area gives for shapely.Polygon(vert[start[b]:start[b + 1]] - (ox, oy)):
+    GEOS's shoelace sum over the closed ring, x taken about the ring's first point.
+
+    vert: float64[m, 2] (m); start: int64[n + 1]; ids: int64[k]; out: float64[k]
+    """
+    for k in range(len(ids)):
+        b = ids[k]
+        lo, n = start[b], start[b + 1] - start[b]
+        if n < 2:
+            out[k] = 0.0
+            continue
+        x0 = vert[lo, 0] - ox
+        p1y = vert[lo, 1] - oy
+        p2x, p2y = (vert[lo + 1, 0] - ox) - x0, vert[lo + 1, 1] - oy
+        total = 0.0
+        for i in range(1, n):       # ring points 1 .. n - 1, point n closes it
+            p0y = p1y
+            p1x, p1y = p2x, p2y
+            q = lo + (i + 1) % n
+            p2x, p2y = (vert[q, 0] - ox) - x0, vert[q, 1] - oy
+            total += p1x * (p0y - p2y)
+        out[k] = abs(total / 2.0)
 
 
 # ---------------------------------------------------------------- many polygons at once
