@@ -21,7 +21,7 @@ from .contact.narrow import corner_candidates, edge_frames, narrow_phase, place_
 from .contact.persist import (carry_slots, compact, contact_keys, inherit, key_width,
                               match_contacts)
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
-from .geometry import as_polygon
+from .geometry import as_polygon, as_polygons_and_shapes, first_overlap
 from .integrate import SAFETY_FACTOR, WAKE_FACTOR, Sleep, integrate, mass_scaling, stable_dt
 from .laws import OPENING_TOLERANCE, coulomb, gather_forces
 from .materials import Coulomb, Rock, joint_table
@@ -225,10 +225,10 @@ class Model:
         All are validated and checked for overlap first: on any error none is added."""
         rock = self._rock(rock)
         first = self._blocks.n
-        polys = [as_polygon(_coords(p), name=f"block {first + k}") for k, p in enumerate(polygons)]
+        polys, shapes = as_polygons_and_shapes(polygons, first)
         if not polys:
             return np.zeros(0, dtype=np.int64)
-        self._check_overlap([shapely.Polygon(p) for p in polys], first)
+        self._check_overlap(shapes, first)
         rows = polygon_rows(polys, rock.density, self.rounding, self._joint_index(joint), fixed)
         return self._append(rows)
 
@@ -303,25 +303,16 @@ class Model:
 
         Each outline is shrunk by that tolerance and the shrunk ones must not meet: blocks
         that share an edge (up to round-off) pass, real overlaps do not.  The test runs
-        about a common origin, so mine coordinates (x ~ 5e5 m) keep their digits."""
-        old = self._outlines()
-        everything = np.asarray(list(old.values()) + list(shapes), dtype=object)
-        names = list(old.keys()) + list(range(first, first + len(shapes)))
-        n_old = len(old)
-        if len(everything) < 2:
-            return
-        origin = shapely.bounds(everything[n_old:]).min(axis=0)[:2]
-        local = shapely.transform(everything, lambda xy: xy - origin)
-        tol = OVERLAP_TOLERANCE * float(np.median(np.sqrt(shapely.area(local))))
-        shrunk = shapely.buffer(local, -tol, join_style="mitre")
-        i_new, j = shapely.STRtree(shrunk).query(shrunk[n_old:], predicate="intersects")
-        i = i_new + n_old
-        keep = j < i
-        if keep.any():
-            i, j = i[keep][0], j[keep][0]
-            common = shapely.area(shapely.intersection(local[i], local[j]))
-            raise OverlapError(f"block {names[i]} overlaps block {names[j]} "
-                               f"(common area {common:.3g} m^2)")
+        about a common origin, so mine coordinates (x ~ 5e5 m) keep their digits; only
+        blocks near a new shape get an outline built (geometry.first_overlap)."""
+        b = self._blocks
+        live = (b.flags & int(BlockFlag.REMOVED)) == 0
+        disc = live & ((b.flags & int(BlockFlag.DISC)) != 0)
+        hit = first_overlap(shapes, first, b.vert_world, b.vert_start, live & ~disc, disc,
+                            b.pos, b.radius, OVERLAP_TOLERANCE)
+        if hit is not None:
+            i, j, common = hit
+            raise OverlapError(f"block {i} overlaps block {j} (common area {common:.3g} m^2)")
 
     def _outlines(self, as_added=False):
         """Shapely outlines of the live blocks where they are now (or where they were
@@ -1177,13 +1168,6 @@ class _StageClock:
         now = time.perf_counter()
         self.totals[stage] = self.totals.get(stage, 0.0) + now - self.last
         self.last = now
-
-
-def _coords(p):
-    """Vertex coordinates of a shapely Polygon or an (n, 2) sequence."""
-    if isinstance(p, shapely.Polygon):
-        return np.asarray(p.exterior.coords)
-    return p
 
 
 def _real(value):
