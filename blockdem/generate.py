@@ -29,6 +29,11 @@ KINK_AREA_FRACTION = 1e-10
 # Fewest snapping cells (see _grid) across a region: a region thinner than that, far
 # from the origin, cannot be cut to better than 1e-4 of its area in float64.
 RESOLVED_CELLS = 1e4
+# How far (in snapping cells) a joint limited to a JointSet's `within` is carried on past
+# the boundary it ends on: snapping moves an end and the boundary by up to a cell each,
+# and a joint crossing the boundary at 1 degree still pokes out by 70 cells.  What pokes
+# out dangles (ignored), or cuts a triangle of ~1e-19 of the region (a merged sliver).
+OVERSHOOT_CELLS = 4096
 
 
 # --------------------------------------------------------------------------- shapes
@@ -107,6 +112,15 @@ class JointSet:
              their own stream (seed, k), so a set gives the same joints in any region.
              None with jitter: a fresh seed is drawn once here and stored, so the set
              stays reproducible from its repr.
+    within:  polygon (shapely Polygon without holes, or a vertex list, m) to which this
+             set's joints are limited, as the `range` of UDEC's joint-set command; None =
+             everywhere.  `cut` adds the polygon's boundary (where it crosses the region)
+             as a cut, so that the limited joints end on it instead of dangling: graded
+             block sizes are a fine set `within` a region of interest plus a coarse set
+             everywhere (same dip and origin, a multiple of the spacing, so its joints
+             coincide with fine ones inside).  Stored as a tuple of (x, y) floats,
+             counter-clockwise, so the set stays hashable and reproducible from its repr.
+             An invalid polygon raises MaterialError, as every other bad parameter here.
     """
 
     dip: float
@@ -116,6 +130,7 @@ class JointSet:
     gap: float = 0.0
     jitter: object = None
     seed: int | None = None
+    within: tuple | None = None
 
     def __post_init__(self):
         put = partial(object.__setattr__, self)  # frozen: store the normalised values
@@ -151,17 +166,36 @@ class JointSet:
             put("seed", int(np.random.SeedSequence().entropy))
         elif self.seed is not None:
             put("seed", int(self.seed))
+        if self.within is not None:
+            put("within", _within_vertices(self.within))
 
     def lines(self, region, clip=True):
         """The joint segments of this set that cross `region` (shapely Polygon or vertex
         list), as a numpy object array of shapely LineStrings, clipped to the region (a
-        segment cut by a concave region gives several) unless `clip` is False."""
+        segment cut by a concave region gives several) unless `clip` is False.  Segments
+        are always clipped to `within`, where it is given."""
+        return self._lines(region, clip, 0.0)
+
+    def _lines(self, region, clip, overshoot):
+        """`lines`, with every end where a segment was clipped to `within` carried on
+        by `overshoot` (m) along it: `cut` nodes the segments against the boundary of
+        `within`, and an end merely within round-off of that boundary could snap to a
+        grid point beside it and dangle (the segment would then be dropped)."""
         region = _region(region)
-        segments = self._segments(region.bounds)
+        bounds = region.bounds
+        limit = None
+        if self.within is not None:
+            limit = Polygon(self.within)
+            bounds = _overlap(bounds, limit.bounds)
+            if bounds is None:
+                return np.empty(0, dtype=object)
+        segments = self._segments(bounds)
         if len(segments) == 0:
             return np.empty(0, dtype=object)
         shapely.prepare(region)
         lines = shapely.linestrings(segments)
+        if limit is not None:
+            lines = _clip(lines, limit, overshoot)
         lines = lines[shapely.intersects(region, lines)]
         if not clip:
             return lines
@@ -267,6 +301,63 @@ class JointSet:
         return np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(zig, stream)))
 
 
+def _within_vertices(within):
+    """A JointSet's `within` as a tuple of (x, y) floats, the counter-clockwise vertices
+    of a valid polygon without holes; MaterialError naming `within` otherwise."""
+    name = "JointSet: within"
+    try:
+        polygon = _region(within, name)
+        if len(polygon.interiors):
+            raise GeometryError(f"{name}: a polygon with {len(polygon.interiors)} hole(s); "
+                                f"allowed: a polygon without holes (give one JointSet for "
+                                f"each part of a region with holes)")
+        v = as_polygon(shapely.get_coordinates(polygon.exterior), name)
+    except GeometryError as e:
+        raise MaterialError(str(e)) from None
+    return tuple((float(x), float(y)) for x, y in v)
+
+
+def _overlap(a, b):
+    """The box (xmin, ymin, xmax, ymax) where boxes `a` and `b` overlap, or None."""
+    x0, y0 = max(a[0], b[0]), max(a[1], b[1])
+    x1, y1 = min(a[2], b[2]), min(a[3], b[3])
+    return (x0, y0, x1, y1) if x0 <= x1 and y0 <= y1 else None
+
+
+def _clip(lines, limit, overshoot):
+    """Straight two-point `lines` (shapely LineStrings) clipped to the Polygon `limit`,
+    each end made by the clipping carried on by `overshoot` (m) along its piece; the ends
+    of a segment inside `limit` stay where they are."""
+    pieces, index = shapely.get_parts(shapely.intersection(lines, limit), return_index=True)
+    while True:  # a concave `limit` gives multi-lines, inside collections with points
+        multi = shapely.get_type_id(pieces) >= shapely.GeometryType.MULTIPOINT
+        if not multi.any():
+            break
+        parts, at = shapely.get_parts(pieces[multi], return_index=True)
+        pieces = np.concatenate([pieces[~multi], parts])
+        index = np.concatenate([index[~multi], index[multi][at]])
+    keep = shapely.get_type_id(pieces) == shapely.GeometryType.LINESTRING
+    keep &= ~shapely.is_empty(pieces)  # a miss gives an empty line, a touch a point
+    pieces, index = pieces[keep], index[keep]
+    if len(pieces) == 0 or overshoot == 0:
+        return pieces
+    ends = shapely.get_coordinates(lines[index]).reshape(-1, 2, 2)
+    first = shapely.get_coordinates(shapely.get_point(pieces, 0))
+    last = shapely.get_coordinates(shapely.get_point(pieces, -1))
+    along = last - first
+    along /= np.maximum(np.hypot(along[:, 0], along[:, 1]), 1e-300)[:, None]
+    # an end made by the clipping is no end of the segment it came from
+    scale = np.abs(ends).max(axis=(1, 2)) + np.ptp(ends, axis=1).max(axis=1)
+    tiny = 1e-12 * scale[:, None]
+
+    def made(p):
+        return (np.abs(p[:, None, :] - ends).max(axis=2) > tiny).all(axis=1)
+
+    first = first - np.where(made(first), overshoot, 0.0)[:, None] * along
+    last = last + np.where(made(last), overshoot, 0.0)[:, None] * along
+    return shapely.linestrings(np.stack([first, last], axis=1))
+
+
 class _NoJitter:
     """Stands in for a Generator when a set has no jitter: every deviation is zero."""
 
@@ -288,6 +379,8 @@ def cut(region, joint_sets, outlines=(), min_area=None):
     joint_sets: JointSet or sequence of them (None: no joints).
     outlines:   shapely (Multi)Polygons or vertex lists whose boundaries become cuts (a
                 single shapely geometry is taken as one outline).
+                The boundary of each set's `within` (see JointSet) becomes a cut as well,
+                so that its joints end there; no block straddles it.
     min_area:   faces smaller than this (m^2; default 1e-9 x region area) are slivers
                 from near-coincident cuts: each is merged into the neighbour it shares
                 the longest edge with, so no area is lost (the joint between them goes);
@@ -333,18 +426,31 @@ def cut(region, joint_sets, outlines=(), min_area=None):
             f"nearer the origin)")
     shapely.prepare(region)
     linework = [np.array([region.boundary], dtype=object)]
+    owner = [np.array([-1])]  # which set each line comes from; -1: an outline or boundary
+    # a limited set's joints overshoot the boundary of its `within` by many grid cells,
+    # so that they surely cross it once snapped; what sticks out dangles and is ignored
+    overshoot = OVERSHOOT_CELLS * grid
     for i, js in enumerate(joint_sets):
         try:
-            linework.append(js.lines(region, clip=False))
+            linework.append(js._lines(region, False, overshoot))
         except MaterialError as e:
             raise MaterialError(f"cut: joint_sets[{i}]: {e}") from None
+        owner.append(np.full(len(linework[-1]), i))
+    # each `within` once, however many sets share it: its boundary is a cut too
+    limits = [Polygon(w) for w in dict.fromkeys(js.within for js in joint_sets) if w is not None]
+    rings += [limit.boundary for limit in limits]
     if rings:
         rings = np.array(rings, dtype=object)
         linework.append(rings[shapely.intersects(region, rings)])
+        owner.append(np.full(len(linework[-1]), -1))
+    linework, owner = np.concatenate(linework), np.concatenate(owner)
+    if limits:
+        limited = np.array([js.within is not None for js in joint_sets] + [False])
+        linework = linework[~_doubled(linework, owner, limited[owner], 2 * grid)]
     # the input goes in on the grid already: GEOS's predicates misjudge coordinates as
     # tiny as 1e-277 (a joint through y = 1e-313 once rerouted the region's outline to
     # its far end), and on the grid every coordinate is 0 or at least a cell
-    linework = _on_grid(np.concatenate(linework), grid)
+    linework = _on_grid(linework, grid)
     noded = shapely.get_parts(shapely.unary_union(linework, grid_size=grid))
     noded = noded[shapely.get_type_id(noded) == shapely.GeometryType.LINESTRING]  # no touch points
     faces = shapely.get_parts(shapely.polygonize(noded))
@@ -352,8 +458,9 @@ def cut(region, joint_sets, outlines=(), min_area=None):
     # outline and a joint can be thinner than the snapping moved the outline
     snapped = _on_grid(region, grid)
     faces = faces[_within(faces, snapped if snapped.is_valid else region, grid)]
-    faces = _merge_slivers(_fill_holes(list(faces), grid), min_area, grid,
-                           [_outline(o, f"outlines[{i}]") for i, o in enumerate(outlines)])
+    # a sliver stays on its side of every outline and of every `within` boundary
+    zones = [_outline(o, f"outlines[{i}]") for i, o in enumerate(outlines)] + limits
+    faces = _merge_slivers(_fill_holes(list(faces), grid), min_area, grid, zones)
 
     blocks = _vertex_arrays(faces, 4 * grid, np.array(region.bounds[:2]))
     if not blocks:
@@ -368,6 +475,49 @@ def cut(region, joint_sets, outlines=(), min_area=None):
         raise BlockdemError(f"cut: blocks cover {total:.12g} m^2 of a region of {area:.12g} m^2; "
                             f"please report this region and joint sets")
     return _sorted(blocks, centroids, math.dist(region.bounds[:2], region.bounds[2:]))
+
+
+def _doubled(lines, owner, limited, tol):
+    """bool[n]: which of `lines` (shapely LineStrings, m) to leave out of the noding:
+    straight lines of a limited set (`limited`, bool[n]) that lie within `tol` (m) of a
+    line of another set or of an edge of an outline (`owner`, int[n]: set index, -1 for
+    outlines) over their whole length.  A fine joint inside its `within` that coincides
+    with a coarse joint (a multiple of its spacing from the same origin) is the same
+    joint, computed twice with different round-off: snapped apart by a grid cell here
+    and there, the two left slivers and, far from the origin, faces the noder could not
+    close.  Of two limited lines along each other, the one of the earlier set stays."""
+    drop = np.zeros(len(lines), dtype=bool)
+    straight = shapely.get_num_coordinates(lines) == 2
+    candidates = np.flatnonzero(limited & straight)
+    if len(candidates) == 0:
+        return drop
+    # every line as straight pieces: outlines and the region's boundary edge by edge
+    coords, index = shapely.get_coordinates(lines, return_index=True)
+    first = np.flatnonzero(np.diff(np.append(index, -1)) == 0)  # a vertex with a next one
+    edges = shapely.linestrings(np.stack([coords[first], coords[first + 1]], axis=1))
+    line = index[first]  # the line each edge belongs to
+    tree = shapely.STRtree(edges)
+    i, e = tree.query(lines[candidates], predicate="dwithin", distance=tol)
+    i = candidates[i]
+    keep = owner[i] != owner[line[e]]  # lines of one set are parallel: never along
+    i, e = i[keep], e[keep]
+    if len(i) == 0:
+        return drop
+    ends = shapely.get_coordinates(lines[i]).reshape(-1, 2, 2)
+    # a straight line lies along a straight edge where both its ends are near it
+    covered = (shapely.distance(shapely.points(ends[:, 0]), edges[e]) <= tol) \
+        & (shapely.distance(shapely.points(ends[:, 1]), edges[e]) <= tol)
+    # i along a limited line j that also lies along i: the same line twice; j stays
+    # only if it is of an earlier set (and is then not dropped itself)
+    j = line[e]
+    same = covered & limited[j] & straight[j]
+    if same.any():
+        back = shapely.get_coordinates(lines[j[same]]).reshape(-1, 2, 2)
+        mutual = (shapely.distance(shapely.points(back[:, 0]), lines[i[same]]) <= tol) \
+            & (shapely.distance(shapely.points(back[:, 1]), lines[i[same]]) <= tol)
+        covered[np.flatnonzero(same)[mutual & (owner[i[same]] < owner[j[same]])]] = False
+    drop[i[covered]] = True
+    return drop
 
 
 def inside(blocks, shape):
@@ -471,9 +621,10 @@ def _merge_slivers(faces, min_area, grid, outlines=()):
     slivers = np.flatnonzero(areas < min_area)
     if slivers.size == 0:
         return faces
-    zone = np.zeros(len(faces), dtype=np.int64)
-    for k, outline in enumerate(outlines):
-        zone |= _within(faces, outline, grid).astype(np.int64) << k
+    # which side of each outline a face is on, one bit each (any number of outlines)
+    zone = np.packbits(np.column_stack([np.zeros(len(faces), dtype=bool)] + [
+        _within(faces, outline, grid) for outline in outlines]), axis=1)
+    zone = [row.tobytes() for row in zone]
     tree = shapely.STRtree(faces)
     owner = np.arange(len(faces))  # face i now lives in faces[root(i)]
 

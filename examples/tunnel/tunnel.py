@@ -15,12 +15,22 @@ with k0 = 0.2 and 25 deg joints at these dips would be sliding before any excava
 
     python examples/tunnel/tunnel.py                 # small model, both scenarios
     python examples/tunnel/tunnel.py --size large --out out/tunnel
+    python examples/tunnel/tunnel.py --graded        # fine joints near the tunnel only
+
+Graded (--graded [WIDTHS]): the joint sets at the size's spacings are cut only `within`
+a region of interest about the tunnel, a parallelogram of far-field joints at least
+WIDTHS (default ROI_WIDTHS) tunnel widths across; the far field is cut by the same dips
+at COARSE times the spacing, along fine joints, and left in blocks COARSE^2 times as
+large, whose joints are COARSE times softer so that the far field deforms as the finely
+jointed mass would (--same-joints: as stiff as the others).  benchmarks/graded.py
+compares the two models.
 
 Writes PNG figures, VTU files (with a .pvd series per scenario, for ParaView) and a
 stability report per stage into the output folder.
 """
 
 import argparse
+import math
 import time
 from pathlib import Path
 
@@ -44,22 +54,108 @@ DEPTH = 60.0         # depth of the tunnel axis below surface (m)
 DENSITY = 2600.0     # kg/m3
 WIDTH, HEIGHT, BENCH = 6.0, 6.0, 2.0   # tunnel width, height, bench height (m)
 RELAX_STEPS = 2000   # steps over which an excavated stage's support fades out
+# Graded model: the region of interest is the parallelogram of far-field (coarse) joints
+# that encloses ROI_WIDTHS tunnel widths about the tunnel axis, measured across each set;
+# inside it the joints are at the size's spacings, outside at COARSE times them.  Three
+# widths (1.5 widths = 3 radii from the axis at least): the joints that slip or open as
+# the tunnel comes out lie within about one radius of its wall, and Kirsch's stress
+# change beyond 3 radii is below (a/r)^2 = 11 % of the in situ stress.  Bounded by coarse
+# joints, which the full model has too (every COARSE-th joint), the region adds no joint
+# the full model lacks, and every block stays convex (a square region would add
+# horizontal and vertical joints, and wrap large L-shaped blocks round its corners);
+# benchmarks/graded.py measures what the choice costs in roof settlement.
+ROI_WIDTHS = 3.0
+COARSE = 3
+DIPS = (50.0, 130.0)                 # degrees, the two joint sets
+ORIGINS = ((0.3, 0.7), (-0.2, 0.4))  # m, a point on one joint of each set
 
 
-def build(size, friction, k0):
-    """Model of the rock mass around the tunnel, cut and stressed, not yet excavated."""
-    half, (s1, s2) = SIZES[size]
+def _graded_sets(size, widths):
+    """(rhombus, [(dip, spacing, origin, coarse origin)]): the region of interest is the
+    band of COARSE fine spacings, at least `widths` tunnel widths wide, centred on the
+    tunnel axis to half a fine spacing, across each set; each set's coarse joints run
+    along its edges (their origin moved by whole fine spacings, so that every coarse
+    joint is still a fine one)."""
+    _, spacings = SIZES[size]
+    h = 0.5 * widths * WIDTH
+    normals, edges, sets = [], [], []
+    for dip, s, o in zip(DIPS, spacings, ORIGINS):
+        a = np.radians(dip)
+        n = np.array([-np.sin(a), np.cos(a)])
+        at = float(n @ o)                          # the fine joints: n . x = at + k s
+        steps = COARSE * math.ceil(2 * h / (COARSE * s) - 1e-9)
+        k = round((-0.5 * steps * s - at) / s)     # the band's lower edge, a fine joint
+        lo = at + k * s
+        normals.append(n)
+        edges.append((lo, lo + steps * s))
+        sets.append((dip, s, o, tuple(np.asarray(o) + k * s * n)))
+    corners = [np.linalg.solve(np.array(normals), [edges[0][i], edges[1][j]])
+               for i, j in ((0, 0), (1, 0), (1, 1), (0, 1))]
+    return shapely.Polygon(corners), sets
+
+
+def _widths(graded):
+    """The region of interest's width (tunnel widths) that `graded` (True or a number)
+    asks for."""
+    widths = ROI_WIDTHS if graded is True else float(graded)
+    if not widths > 0:
+        raise ValueError(f"graded = {graded!r}: the region of interest must be > 0 tunnel "
+                         f"widths across")
+    return widths
+
+
+def region_of_interest(size, widths=ROI_WIDTHS):
+    """The graded model's region of interest (shapely Polygon): the parallelogram of
+    coarse joints enclosing a band at least `widths` tunnel widths wide about the tunnel
+    axis across each joint set (so a circle of `widths` / 2 tunnel widths radius)."""
+    return _graded_sets(size, widths)[0]
+
+
+def joint_sets(size, graded=False):
+    """The two joint sets of `size`: everywhere, or (graded: True, or the region of
+    interest's width in tunnel widths) at the size's spacings within the region of
+    interest and COARSE times them everywhere, on joints of the fine sets."""
+    _, spacings = SIZES[size]
+    if not graded:
+        return [bd.JointSet(dip=d, spacing=s, origin=o)
+                for d, s, o in zip(DIPS, spacings, ORIGINS)]
+    roi, sets = _graded_sets(size, _widths(graded))
+    return ([bd.JointSet(dip=d, spacing=s, origin=o, within=roi) for d, s, o, _ in sets]
+            + [bd.JointSet(dip=d, spacing=COARSE * s, origin=c) for d, s, _, c in sets])
+
+
+def build(size, friction, k0, graded=False, equivalent=True):
+    """Model of the rock mass around the tunnel, cut and stressed, not yet excavated.
+    graded: False (joints at the size's spacings everywhere), True (fine only in the
+    region of interest, ROI_WIDTHS tunnel widths across) or that width as a number.
+    equivalent (graded models only): the far field's joints get kn and ks / COARSE, so
+    that it keeps the rock mass's stiffness: the blocks are rigid, so a mass's modulus
+    across a set is kn x spacing, and COARSE times the spacing at the same kn would make
+    the far field COARSE times as stiff (the roof then settles some 20 % less, see
+    benchmarks/graded.py); the strength (friction) is the same.  False: the same joints
+    everywhere."""
+    half, _ = SIZES[size]
     tunnel = bd.horseshoe((0.0, -HEIGHT / 2), WIDTH, HEIGHT)
     floor = -HEIGHT / 2
     heading = tunnel.intersection(bd.box(-WIDTH, floor + BENCH, WIDTH, floor + HEIGHT + 1))
     bench = tunnel.intersection(bd.box(-WIDTH, floor - 1, WIDTH, floor + BENCH))
-    joints = [bd.JointSet(dip=50.0, spacing=s1, origin=(0.3, 0.7)),
-              bd.JointSet(dip=130.0, spacing=s2, origin=(-0.2, 0.4))]
-    blocks = bd.cut(bd.box(-half, -half, half, half), joints, outlines=[heading, bench])
+    blocks = bd.cut(bd.box(-half, -half, half, half), joint_sets(size, graded),
+                    outlines=[heading, bench])
 
     joint = bd.Coulomb(kn=2e10, ks=2e9, friction=friction)
     model = bd.Model(gravity=(0.0, -9.81), joint=joint)
-    model.add_blocks(blocks, rock=bd.Rock(density=DENSITY))
+    if graded and equivalent:
+        # a contact takes the later of its two blocks' joints in model.joints: those of
+        # the far field and across the region's edge, the softer one
+        roi = region_of_interest(size, _widths(graded))
+        near = shapely.contains(roi, shapely.point_on_surface(
+            [shapely.Polygon(b) for b in blocks]))
+        far = bd.Coulomb(kn=2e10 / COARSE, ks=2e9 / COARSE, friction=friction)
+        model.add_blocks([b for b, n in zip(blocks, near) if n], rock=bd.Rock(density=DENSITY))
+        model.add_blocks([b for b, n in zip(blocks, near) if not n],
+                         rock=bd.Rock(density=DENSITY), joint=far)
+    else:
+        model.add_blocks(blocks, rock=bd.Rock(density=DENSITY))
     rho_g = DENSITY * 9.81
     # in situ stress at the tunnel axis y = 0 (compression negative), growing with depth
     sv = -rho_g * DEPTH
@@ -83,17 +179,24 @@ def crown(model, heading):
     return int(live[np.argmin(np.hypot(*(model.position[live] - (0.0, top)).T))])
 
 
-def run(size="small", scenario="clamped", out="out/tunnel", max_steps=30_000):
-    """Build, excavate in two stages and report; returns a dict of the results."""
+def run(size="small", scenario="clamped", out="out/tunnel", max_steps=30_000, graded=False,
+        equivalent=True):
+    """Build, excavate in two stages and report; returns a dict of the results.
+    graded, equivalent: as in build (the outputs then go to <out>/<scenario>_graded)."""
     friction, k0 = SCENARIOS[scenario]
-    out = Path(out) / scenario
+    out = Path(out) / (f"{scenario}_graded" if graded else scenario)
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    model, heading, bench = build(size, friction, k0)
+    model, heading, bench = build(size, friction, k0, graded, equivalent)
     roof = crown(model, heading)
+    # where each block was cut: falling blocks are compared by place, since ids differ
+    # between a graded and a full model
+    outlines = {int(i): model.vertices(i) for i in np.flatnonzero(~model.removed)}
     model.history("roof settlement (m)", lambda m: -m.displacement[roof, 1], every=50)
     series = VTUSeries(out, name="tunnel")
-    report = {"scenario": scenario, "size": size, "blocks": int(model.n_blocks), "stages": []}
+    report = {"scenario": scenario, "size": size, "blocks": int(model.n_blocks), "stages": [],
+              "graded": _widths(graded) if graded else False,
+              "equivalent": bool(graded and equivalent)}
     initial = model.solve(ratio=1e-5, max_steps=max_steps)
     series.write(model)
     stages = [initial]
@@ -111,6 +214,7 @@ def run(size="small", scenario="clamped", out="out/tunnel", max_steps=30_000):
     report["seconds"] = time.perf_counter() - started
     report["steps"] = int(model.step)
     report["falling"] = [int(i) for i in stages[-1].falling]
+    report["falling_outlines"] = [outlines[i].tolist() for i in report["falling"]]
     report["roof_settlement_m"] = float(-model.displacement[roof, 1])
     report["max_displacement_m"] = float(max(s.max_displacement for s in stages[1:]))
     report["stable"] = all(s.stable for s in stages[1:])
@@ -127,7 +231,11 @@ def _stage_line(name, result):
 
 def print_report(report):
     verdict = "STABLE" if report["stable"] else "UNSTABLE"
-    print(f"== {report['scenario']} ({report['size']}, {report['blocks']} blocks): {verdict}")
+    graded = report.get("graded")
+    grading = (f", graded: {graded:g} widths"
+               f"{'' if report.get('equivalent') else ', same joints'}" if graded else "")
+    print(f"== {report['scenario']} ({report['size']}{grading}, {report['blocks']} blocks): "
+          f"{verdict}")
     for s in report["stages"]:
         print(f"   {s['stage']:<12} {'converged' if s['converged'] else 'NOT converged'} in "
               f"{s['steps']} steps; max displacement {s['max_displacement_m']:.3g} m; "
@@ -146,9 +254,18 @@ def main(argv=None):
     parser.add_argument("--out", default="out/tunnel", help="output folder (default out/tunnel)")
     parser.add_argument("--max-steps", type=int, default=30_000,
                         help="step cap of each static solve (default 30000)")
+    parser.add_argument("--graded", nargs="?", type=float, const=ROI_WIDTHS, default=None,
+                        metavar="WIDTHS",
+                        help=f"fine joints only in a region of interest about the tunnel, "
+                             f"WIDTHS tunnel widths across (default {ROI_WIDTHS:g}); the far "
+                             f"field at {COARSE}x the spacing, its joints {COARSE}x softer")
+    parser.add_argument("--same-joints", action="store_true",
+                        help="with --graded: the far field's joints as stiff as the others")
     args = parser.parse_args(argv)
     names = sorted(SCENARIOS) if args.scenario == "both" else [args.scenario]
-    reports = [run(args.size, name, args.out, args.max_steps) for name in names]
+    graded = False if args.graded is None else args.graded
+    reports = [run(args.size, name, args.out, args.max_steps, graded, not args.same_joints)
+               for name in names]
     for report in reports:
         print_report(report)
     print(f"figures and VTU files in {Path(args.out).resolve()}")
