@@ -18,9 +18,9 @@ Where the crown block falls (keyblock, small), the roof settlement is how far it
 before the solve stopped, not an equilibrium value: it is recorded and compared, but a
 difference there says little about the graded model.
 
-    python benchmarks/graded.py                     # small and medium, ~5 min (2 cores)
+    python benchmarks/graded.py                     # small and medium, ~4 min (2 cores)
     python benchmarks/graded.py --sizes small       # about 2 minutes
-    python benchmarks/graded.py --widths 3 4 5 6 7 --same-joints 3 5
+    python benchmarks/graded.py --widths 3 4 --same-joints 3 5
 
 Writes benchmarks/results/graded.json and prints a table and one summary line.  Wall
 times are measured, never checked: on a shared machine they are noisy (the JSON keeps
@@ -159,8 +159,8 @@ def main(argv=None):
                         choices=sorted(tunnel.SIZES), help="model sizes (default small medium)")
     parser.add_argument("--scenarios", nargs="+", default=sorted(tunnel.SCENARIOS),
                         choices=sorted(tunnel.SCENARIOS))
-    parser.add_argument("--widths", nargs="+", type=float, default=[3.0, 4.0, 5.0, 6.0],
-                        help="region of interest sizes, tunnel widths (default 3 4 5 6)")
+    parser.add_argument("--widths", nargs="+", type=float, default=[3.0, 4.0, 5.0, 6.0, 7.0],
+                        help="region of interest sizes, tunnel widths (default 3 to 7)")
     parser.add_argument("--same-joints", nargs="*", type=float, default=[3.0],
                         metavar="WIDTHS", help="also these sizes with far-field joints as "
                         "stiff as the others (default 3)")
