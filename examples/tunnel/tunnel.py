@@ -62,8 +62,12 @@ RELAX_STEPS = 2000   # steps over which an excavated stage's support fades out
 # change beyond 3 radii is below (a/r)^2 = 11 % of the in situ stress.  Bounded by coarse
 # joints, which the full model has too (every COARSE-th joint), the region adds no joint
 # the full model lacks, and every block stays convex (a square region would add
-# horizontal and vertical joints, and wrap large L-shaped blocks round its corners);
-# benchmarks/graded.py measures what the choice costs in roof settlement.
+# horizontal and vertical joints, and wrap large L-shaped blocks round its corners).
+# What it costs (benchmarks/graded.py, results/graded.json): at 3 widths the medium model
+# has 282 blocks instead of 1026 and runs 2-3x faster, and its roof settles 4-5 % less
+# (small: 2.6 % less); wider regions bring the difference to 1.5-3 %, not below it
+# steadily (6 widths: 1.5 %, 7 widths: 2.5 %), while the speed-up goes.  The same blocks
+# fall in every case but one sliver of 0.004 m^2 on the tunnel wall.
 ROI_WIDTHS = 3.0
 COARSE = 3
 DIPS = (50.0, 130.0)                 # degrees, the two joint sets
