@@ -16,6 +16,7 @@ with k0 = 0.2 and 25 deg joints at these dips would be sliding before any excava
     python examples/tunnel/tunnel.py                 # small model, both scenarios
     python examples/tunnel/tunnel.py --size large --out out/tunnel
     python examples/tunnel/tunnel.py --graded        # fine joints near the tunnel only
+    python examples/tunnel/tunnel.py --sleep         # blocks at rest stop being stepped
 
 Graded (--graded [WIDTHS]): the joint sets at the size's spacings are cut only `within`
 a region of interest about the tunnel, a parallelogram of far-field joints at least
@@ -23,7 +24,9 @@ WIDTHS (default ROI_WIDTHS) tunnel widths across; the far field is cut by the sa
 at COARSE times the spacing, along fine joints, and left in blocks COARSE^2 times as
 large, whose joints are COARSE times softer so that the far field deforms as the finely
 jointed mass would (--same-joints: as stiff as the others).  benchmarks/graded.py
-compares the two models.
+compares the two models.  Sleeping (--sleep): Model.sleep = bd.Sleep(), so blocks at
+rest are not integrated until a load or a neighbour moves them; benchmarks/sleeping.py
+compares it with the awake model.
 
 Writes PNG figures, VTU files (with a .pvd series per scenario, for ParaView) and a
 stability report per stage into the output folder.
@@ -184,15 +187,17 @@ def crown(model, heading):
 
 
 def run(size="small", scenario="clamped", out="out/tunnel", max_steps=30_000, graded=False,
-        equivalent=True):
+        equivalent=True, sleep=False):
     """Build, excavate in two stages and report; returns a dict of the results.
-    graded, equivalent: as in build (the outputs then go to <out>/<scenario>_graded)."""
+    graded, equivalent: as in build (the outputs then go to <out>/<scenario>_graded).
+    sleep: let blocks at rest sleep (Model.sleep = bd.Sleep())."""
     friction, k0 = SCENARIOS[scenario]
     out = Path(out) / (f"{scenario}_graded" if graded else scenario)
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     model, heading, bench = build(size, friction, k0, graded, equivalent)
     roof = crown(model, heading)
+    model.sleep = bd.Sleep() if sleep else None
     # where each block was cut: falling blocks are compared by place, since ids differ
     # between a graded and a full model
     outlines = {int(i): model.vertices(i) for i in np.flatnonzero(~model.removed)}
@@ -200,7 +205,7 @@ def run(size="small", scenario="clamped", out="out/tunnel", max_steps=30_000, gr
     series = VTUSeries(out, name="tunnel")
     report = {"scenario": scenario, "size": size, "blocks": int(model.n_blocks), "stages": [],
               "graded": _widths(graded) if graded else False,
-              "equivalent": bool(graded and equivalent)}
+              "equivalent": bool(graded and equivalent), "sleep": bool(sleep)}
     initial = model.solve(ratio=1e-5, max_steps=max_steps)
     series.write(model)
     stages = [initial]
@@ -209,7 +214,7 @@ def run(size="small", scenario="clamped", out="out/tunnel", max_steps=30_000, gr
         result = model.solve(ratio=1e-5, max_steps=max_steps)
         stages.append(result)
         series.write(model)
-        report["stages"].append(_stage_line(name, result))
+        report["stages"].append(_stage_line(name, result, model))
         ax = bd.plot(model, forces=True, displacement=True,
                      title=f"{scenario}: after {name} ({'stable' if result.stable else 'UNSTABLE'})")
         bd.save_figure(ax, out / f"{name.replace(' ', '_')}.png")
@@ -226,11 +231,11 @@ def run(size="small", scenario="clamped", out="out/tunnel", max_steps=30_000, gr
     return report
 
 
-def _stage_line(name, result):
+def _stage_line(name, result, model):
     return {"stage": name, "converged": result.converged, "steps": result.steps,
             "max_displacement_m": result.max_displacement, "falling": len(result.falling),
             "moved": len(result.moved), "slipped": len(result.slipped),
-            "opened": len(result.opened)}
+            "opened": len(result.opened), "asleep": int(model.asleep.sum())}
 
 
 def print_report(report):
@@ -238,8 +243,9 @@ def print_report(report):
     graded = report.get("graded")
     grading = (f", graded: {graded:g} widths"
                f"{'' if report.get('equivalent') else ', same joints'}" if graded else "")
-    print(f"== {report['scenario']} ({report['size']}{grading}, {report['blocks']} blocks): "
-          f"{verdict}")
+    sleeping = ", sleeping" if report.get("sleep") else ""
+    print(f"== {report['scenario']} ({report['size']}{grading}{sleeping}, {report['blocks']} "
+          f"blocks): {verdict}")
     for s in report["stages"]:
         print(f"   {s['stage']:<12} {'converged' if s['converged'] else 'NOT converged'} in "
               f"{s['steps']} steps; max displacement {s['max_displacement_m']:.3g} m; "
@@ -265,11 +271,13 @@ def main(argv=None):
                              f"field at {COARSE}x the spacing, its joints {COARSE}x softer")
     parser.add_argument("--same-joints", action="store_true",
                         help="with --graded: the far field's joints as stiff as the others")
+    parser.add_argument("--sleep", action="store_true",
+                        help="blocks at rest sleep (not integrated) until moved: bd.Sleep()")
     args = parser.parse_args(argv)
     names = sorted(SCENARIOS) if args.scenario == "both" else [args.scenario]
     graded = False if args.graded is None else args.graded
-    reports = [run(args.size, name, args.out, args.max_steps, graded, not args.same_joints)
-               for name in names]
+    reports = [run(args.size, name, args.out, args.max_steps, graded, not args.same_joints,
+                   args.sleep) for name in names]
     for report in reports:
         print_report(report)
     print(f"figures and VTU files in {Path(args.out).resolve()}")
