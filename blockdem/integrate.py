@@ -76,9 +76,9 @@ class Sleep:
 def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass, inv_mass,
               inv_inertia, reach, flags, load, gravity, dt, alpha, energy, quiet,
               sleep_force, sleep_speed, sleep_steps):
-    """Advance every block one step in place; returns (max unbalanced force (N), mean
-    applied force (N)) over free blocks not falling (DETACHED), the two halves of the
-    static ratio.
+    """Advance every block one step in place; returns (max unbalanced force of the
+    awake blocks (N), mean applied force (N), max unbalanced force of the sleeping
+    blocks (N)) over free blocks not falling (DETACHED): the parts of the static ratio.
 
     pos, vel, force, ext_force: float64[n, 2]; angle, omega, moment, ext_moment, mass,
     inv_mass, inv_inertia, reach, load: float64[n]; flags: int64[n]; gravity: float64[2]
@@ -102,6 +102,7 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
     when its unbalanced force passes WAKE_FACTOR x sleep_force.
     """
     worst = 0.0
+    worst_asleep = 0.0
     applied = 0.0
     n_free = 0
     # reductions over the parallel loop, added to the ledger after it
@@ -134,15 +135,19 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
         if f & _HOLD_SPIN:
             m = 0.0
         unbalanced = max(np.sqrt(fx * fx + fy * fy), abs(m) / reach[i])
-        if not (f & _DETACHED):
-            worst = max(worst, unbalanced)
+        counted = not (f & _DETACHED)
+        if counted:
             applied += load[i] + mass[i] * np.sqrt(gravity[0] ** 2 + gravity[1] ** 2) + np.sqrt(
                 ext_force[i, 0] ** 2 + ext_force[i, 1] ** 2)
             n_free += 1
         if sleep_steps > 0 and quiet[i] >= sleep_steps:
             if unbalanced <= WAKE_FACTOR * sleep_force:
+                if counted:
+                    worst_asleep = max(worst_asleep, unbalanced)
                 continue                        # asleep: stays where it is
             quiet[i] = 0                        # woken by a neighbour or a load
+        if counted:
+            worst = max(worst, unbalanced)
         dx = 0.0
         dy = 0.0
         dm = 0.0
@@ -189,8 +194,8 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
     energy[1] += boundary_work
     energy[3] += damping_work
     if n_free == 0:
-        return worst if not np.isfinite(worst) else 0.0, 0.0
-    return worst, applied / n_free
+        return worst if not np.isfinite(worst) else 0.0, 0.0, 0.0
+    return worst, applied / n_free, worst_asleep
 
 
 def block_dt_limits(mass, inertia, reach, perimeter, stiffness):

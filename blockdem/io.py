@@ -286,7 +286,7 @@ CHECKPOINT_SAVED = ("gravity", "rounding", "joints", "damping", "viscous", "time
 # run, solve) renews it before stepping, and a loaded model starts with its own state.
 # _good is the rollback state (load makes a new one); progress is a display choice
 CHECKPOINT_SKIPPED = ("_good", "progress", "threads", "_stage_times", "_clock", "_narrow_out",
-                      "_table_key", "_table_cache", "_edges", "_solve_target")
+                      "_table_key", "_table_cache", "_edges", "_sleep_cap", "_ratio_awake")
 
 _MODEL_FLOATS = ("damping", "viscous", "time", "_skin", "_touch", "_ratio")
 # Arrays saved as they are; one a Model of this version lacks is left out, and one a

@@ -200,7 +200,8 @@ class Model:
         self._load = np.zeros(0)
         self._ratio = np.inf
         self._applied = 0.0         # mean applied force of the last step (N), for sleeping
-        self._solve_target = None   # the ratio the running solve() is after, else None
+        self._sleep_cap = None      # cap of the sleeping ratio in a solve's last check
+        self._ratio_awake = np.inf  # the static ratio of the awake blocks alone
         self._quiet = np.zeros(0, dtype=np.int64)   # quiet steps in a row, per block
         self._edges = None          # edge directions (own frame, world) and lengths, derived
         self._good = None
@@ -386,8 +387,8 @@ class Model:
         if len(self._quiet) != self._blocks.n:        # a checkpoint from before sleeping
             self._quiet = np.zeros(self._blocks.n, dtype=np.int64)
         ratio = rule.ratio
-        if self._solve_target is not None:     # sleepers must not hold the solve back
-            ratio = min(ratio, self._solve_target / (2.0 * WAKE_FACTOR))
+        if self._sleep_cap is not None:
+            ratio = min(ratio, self._sleep_cap)
         size = self._skin / SKIN_FRACTION
         closure = self._applied / (float(self._table()[:, :2].max()) * size)
         return ratio * self._applied, ratio * closure / dt, rule.steps
@@ -530,7 +531,7 @@ class Model:
         moved = self._moved_threshold() if moved is None else moved
         steps = 0
         converged = False
-        self._solve_target = float(ratio)
+        self._sleep_cap = None
         try:
             with Stepping(None, "solve", self._show(progress, max_steps),
                           self._thread_count()) as stepping:
@@ -539,12 +540,18 @@ class Model:
                     history[steps] = self._ratio
                     steps += 1
                     converged = self._ratio < ratio and self._relax is None
+                    if (not converged and self._sleep_cap is None and self._relax is None
+                            and self._ratio_awake < ratio and self._sleep_rule() is not None):
+                        # the awake blocks are balanced: wake the sleepers, which must now
+                        # settle below the target too (sleeping below a quarter of it)
+                        self._wake()
+                        self._sleep_cap = ratio / (2.0 * WAKE_FACTOR)
                     if steps % DETACH_CHECK_EVERY == 0:
                         watch = self._mark_detached(watch, start, moved)
                     if stepping.tick(self.time, self._ratio):
                         break
         finally:
-            self._solve_target = None
+            self._sleep_cap = None
         self._finish(stepping)
         result = self._report(converged, steps, ratio, history[:steps], start, moved)
         if not converged:
@@ -823,7 +830,7 @@ class Model:
         clock("sum")
         # 5. integrate motion
         ext_force, ext_moment = self._external_loads()
-        worst, applied = integrate(b.pos, b.vel, b.angle, b.omega, b.force, b.moment,
+        worst, applied, worst_asleep = integrate(b.pos, b.vel, b.angle, b.omega, b.force, b.moment,
                                    ext_force, ext_moment, b.mass, inv_mass, inv_inertia,
                                    b.reach, b.flags, self._load, self.gravity, dt, alpha,
                                    self._ledger, self._quiet, sleep_force, sleep_speed,
@@ -835,7 +842,8 @@ class Model:
         b.flags &= ~int(BlockFlag.FRESH)
         clock("integrate")
         # 6. checks
-        self._ratio = worst / applied if applied > 0 else 0.0
+        self._ratio = max(worst, worst_asleep) / applied if applied > 0 else 0.0
+        self._ratio_awake = worst / applied if applied > 0 else 0.0
         if not math.isfinite(worst):
             self._unstable(dt, "non-finite position or velocity")
         if deepest > 1.0:

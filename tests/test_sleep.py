@@ -125,6 +125,20 @@ def test_solve_with_sleeping_reaches_the_same_equilibrium():
     assert abs(sleepy.energy["balance"] - awake.energy["balance"]) < 1e-6
 
 
+def test_a_loose_sleeping_rule_is_checked_before_a_solve_converges():
+    """Sleepers above the solve's target: once the awake blocks are balanced, solve wakes
+    them all and goes on until every block is below the target."""
+    awake, sleepy = wall_and_slab(False), wall_and_slab(True)
+    sleepy.sleep = bd.Sleep(ratio=1e-4)              # ten times the target below
+    sleepy.history("asleep", lambda m: int(m.asleep.sum()), every=20)
+    a = awake.solve(ratio=1e-5)
+    s = sleepy.solve(ratio=1e-5)
+    assert a.converged and s.converged and s.ratio < 1e-5
+    assert sleepy.histories["asleep"].value.max() >= 30
+    scale = np.abs(awake.displacement).max()
+    assert np.abs(sleepy.displacement - awake.displacement).max() < 1e-3 * scale
+
+
 def test_damped_cycling_puts_a_settled_wall_to_sleep_without_moving_it():
     awake, sleepy = wall(False), wall(True)
     for model in (awake, sleepy):
