@@ -9,8 +9,8 @@ Two cases (SPEC section 5), one parameter varied at a time from blockdem's defau
              (1e-4 .. 0.2 m), local damping of run() (0 .. 0.5).
     tunnel   the tunnel example (tiny, friction 55 deg, k0 1.2): static solve, excavate
              the top heading (relax=2000), solve; error of the crown settlement caused
-             by the heading against a reference solve (no mass scaling, dt = 0.1 x
-             dt_limit, ratio 1e-6).  Varied: time step without mass scaling (fraction
+             by the heading against a reference solve (no mass scaling, dt = 0.25 x
+             dt_limit, ratio 1e-6, up to 400 000 steps a solve).  Varied: time step without mass scaling (fraction
              of dt_limit), local damping of solve() (0.5 .. 0.95), joint stiffness
              (kn, with ks = kn / 10), rounding.
 
@@ -61,8 +61,9 @@ SLIDING_QUICK = {
 TUNNEL_SIZE, TUNNEL_FRICTION, TUNNEL_K0 = "tiny", 55.0, 1.2
 TUNNEL_KN = 2e10             # the example's joint stiffness (ks = kn / 10)
 TUNNEL_RATIO = 1e-5          # solve's target ratio, as in the example
-REFERENCE = {"dt fraction": 0.1, "ratio": 1e-6}
-REFERENCE_QUICK = {"dt fraction": 0.5, "ratio": 1e-6}   # a cheaper one for smoke tests
+# dt = 0.1 x limit needs over 100 000 steps a solve to reach 1e-6 under local damping
+REFERENCE = {"dt fraction": 0.25, "ratio": 1e-6, "max_steps": 400_000}
+REFERENCE_QUICK = {"dt fraction": 0.5, "ratio": 1e-6, "max_steps": 100_000}  # cheaper, for smoke tests
 TUNNEL = {
     "dt fraction, no mass scaling": ([0.2, 0.5, 0.8, 1.0, 1.2], 0.5),
     "solve damping": ([0.5, 0.6, 0.7, 0.8, 0.9, 0.95], 0.8),
@@ -148,7 +149,8 @@ def tunnel_point(param, value, reference=None):
     model.progress = False
     point = {"parameter": param, "value": value, "blocks": int(model.n_blocks),
              "build_s": time.perf_counter() - t0, "dt_limit": model.dt_limit}
-    options = {"ratio": reference["ratio"] if reference else TUNNEL_RATIO, "max_steps": MAX_STEPS}
+    options = {"ratio": reference["ratio"] if reference else TUNNEL_RATIO,
+               "max_steps": reference["max_steps"] if reference else MAX_STEPS}
     if param == "solve damping":
         options["damping"] = value
     roof = tunnel.crown(model, heading)

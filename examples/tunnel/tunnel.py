@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 import shapely
+from matplotlib import pyplot
 
 import blockdem as bd
 from blockdem.io import VTUSeries
@@ -217,9 +218,9 @@ def run(size="small", scenario="clamped", out="out/tunnel", max_steps=30_000, gr
         report["stages"].append(_stage_line(name, result, model))
         ax = bd.plot(model, forces=True, displacement=True,
                      title=f"{scenario}: after {name} ({'stable' if result.stable else 'UNSTABLE'})")
-        bd.save_figure(ax, out / f"{name.replace(' ', '_')}.png")
-    bd.save_figure(bd.plot_history(stages), out / "ratio.png")
-    bd.save_figure(bd.plot_history(model), out / "roof_history.png")
+        _save(ax, out / f"{name.replace(' ', '_')}.png")
+    _save(bd.plot_history(stages), out / "ratio.png")
+    _save(bd.plot_history(model), out / "roof_history.png")
     report["seconds"] = time.perf_counter() - started
     report["steps"] = int(model.step)
     report["falling"] = [int(i) for i in stages[-1].falling]
@@ -229,6 +230,12 @@ def run(size="small", scenario="clamped", out="out/tunnel", max_steps=30_000, gr
     report["stable"] = all(s.stable for s in stages[1:])
     report["removed"] = int(model.removed.sum())
     return report
+
+
+def _save(ax, path):
+    """Save the figure of `ax` and close it (a script making many would keep them all)."""
+    bd.save_figure(ax, path)
+    pyplot.close(ax.figure)
 
 
 def _stage_line(name, result, model):
