@@ -543,11 +543,8 @@ def polygon_properties(vert, start, density, rounding, relative, mass, centroid,
         centroid[b, 0], centroid[b, 1] = cx, cy
         # edges and the tangent length per unit radius of each corner (max_rounding)
         for j in range(n):
-            p, v, q = lo + (j - 1) % n, lo + j, lo + (j + 1) % n
-            ex_in, ey_in = vert[v, 0] - vert[p, 0], vert[v, 1] - vert[p, 1]
-            ex_out, ey_out = vert[q, 0] - vert[v, 0], vert[q, 1] - vert[v, 1]
-            l_in = math.sqrt(ex_in * ex_in + ey_in * ey_in)
-            l_out = math.sqrt(ex_out * ex_out + ey_out * ey_out)
+            v = lo + j
+            ex_in, ey_in, ex_out, ey_out, l_in, l_out = _corner_edges(vert, lo, n, j)
             edge[j] = l_out
             corner_length[v] = 0.1 * min(l_out, l_in)
             convex[v] = ex_in * ey_out - ey_in * ex_out > 0
@@ -574,11 +571,8 @@ def polygon_properties(vert, start, density, rounding, relative, mass, centroid,
         # rounded core: each corner moved in along its bisector (rounded_core)
         far = 0.0
         for j in range(n):
-            p, v, q = lo + (j - 1) % n, lo + j, lo + (j + 1) % n
-            ex_in, ey_in = vert[v, 0] - vert[p, 0], vert[v, 1] - vert[p, 1]
-            ex_out, ey_out = vert[q, 0] - vert[v, 0], vert[q, 1] - vert[v, 1]
-            l_in = math.sqrt(ex_in * ex_in + ey_in * ey_in)
-            l_out = math.sqrt(ex_out * ex_out + ey_out * ey_out)
+            v = lo + j
+            ex_in, ey_in, ex_out, ey_out, l_in, l_out = _corner_edges(vert, lo, n, j)
             tx_in, ty_in = ex_in / l_in, ey_in / l_in
             tx_out, ty_out = ex_out / l_out, ey_out / l_out
             if tx_in * tx_out + ty_in * ty_out >= 0:
@@ -597,6 +591,17 @@ def polygon_properties(vert, start, density, rounding, relative, mass, centroid,
                 far = d
         reach[b] = far + r
     return status
+
+
+@njit(cache=True)
+def _corner_edges(vert, lo, n, j):
+    """Edge vectors into and out of vertex j of the polygon vert[lo:lo + n], and their
+    lengths: (ex_in, ey_in, ex_out, ey_out, l_in, l_out)."""
+    p, v, q = lo + (j - 1) % n, lo + j, lo + (j + 1) % n
+    ex_in, ey_in = vert[v, 0] - vert[p, 0], vert[v, 1] - vert[p, 1]
+    ex_out, ey_out = vert[q, 0] - vert[v, 0], vert[q, 1] - vert[v, 1]
+    return (ex_in, ey_in, ex_out, ey_out, math.sqrt(ex_in * ex_in + ey_in * ey_in),
+            math.sqrt(ex_out * ex_out + ey_out * ey_out))
 
 
 @njit(cache=True)
