@@ -10,8 +10,9 @@ Two scenes per size (SPEC section 5):
 Each (scene, size) runs in a fresh subprocess, so that its peak resident memory is its
 own and the time of its first step (loading numba's cached machine code) is that of a
 fresh process.  There it times the set-up (cut, add_blocks), the first step, then after
-a warm-up about --budget seconds of steps on 1 thread and on 2 threads, with the split
-of a step by stage of the cycle (Model.stage_times).
+a warm-up about --budget seconds of steps on 1 thread and on 2 threads, in three equal
+windows of which the fastest gives the figures (all are kept), with the split of a step
+by stage of the cycle (Model.stage_times, over all windows).
 
     python benchmarks/throughput.py                  # 1k, 4k, 16k, 64k blocks
     python benchmarks/throughput.py --quick          # 1k only: a smoke test
@@ -40,7 +41,11 @@ THREADS = (1, 2)
 STAGES = ("broad", "narrow", "law", "sum", "integrate", "checks")
 WARMUP_STEPS = 10        # per thread count, before anything is timed
 PROBE_STEPS = 5          # timed to choose the number of measured steps
-MIN_STEPS, MAX_STEPS = 10, 5000
+MIN_STEPS, MAX_STEPS = 12, 5000
+# The measured steps run in this many equal windows, and the fastest window is the
+# figure (as timeit takes the best of its repeats): on a shared machine the slow ones
+# measure the neighbours.  All windows are kept in the JSON.
+WINDOWS = 3
 
 
 # ---------------------------------------------------------------- one scene, one size
@@ -86,25 +91,30 @@ def measure(scene, size, budget):
         before = len(model.contacts)
         load = scenes.load()
         model.time_stages(True)
-        t0 = time.perf_counter()
-        model.cycle(steps)
-        elapsed = time.perf_counter() - t0
+        windows = []
+        for _ in range(WINDOWS):
+            t0 = time.perf_counter()
+            model.cycle(steps // WINDOWS)
+            windows.append((time.perf_counter() - t0) / (steps // WINDOWS))
         stages = model.stage_times
         model.time_stages(False)
         table = model.contacts
         contacts = 0.5 * (before + len(table))
+        step = min(windows)          # the window least disturbed by the rest of the machine
+        done = WINDOWS * (steps // WINDOWS)
         runs[str(threads)] = {
             "threads": threads,
-            "steps": steps,
-            "seconds": elapsed,
+            "steps": done,
+            "seconds": sum(windows) * (steps // WINDOWS),
             "load": load,
             "contacts": contacts,
             "touching": int((table.fn > 0).sum()),
-            "step_s": elapsed / steps,
-            "contact_steps_per_s": contacts * steps / elapsed,
-            "block_steps_per_s": model.n_blocks * steps / elapsed,
-            "block_step_s": elapsed / (steps * model.n_blocks),
-            "stage_step_s": {k: stages.get(k, 0.0) / steps for k in STAGES},
+            "step_s": step,
+            "window_step_s": windows,
+            "contact_steps_per_s": contacts / step,
+            "block_steps_per_s": model.n_blocks / step,
+            "block_step_s": step / model.n_blocks,
+            "stage_step_s": {k: stages.get(k, 0.0) / done for k in STAGES},
         }
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0   # kB -> MB on Linux
     return {
