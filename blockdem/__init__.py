@@ -25,6 +25,6 @@ __version__ = "0.1.0"
 __all__ = [
     "BlockdemError", "GeometryError", "InstabilityError", "MaterialError", "OverlapError",
     "TimeStepError", "JointSet", "box", "circle", "cut", "horseshoe", "Coulomb", "Rock",
-    "ContactTable", "History", "Model", "Sleep", "SolveResult", "ContactKind", "ContactState", "plot",
-    "plot_history", "save_figure",
+    "ContactTable", "History", "Model", "Sleep", "SolveResult", "ContactKind", "ContactState",
+    "plot", "plot_history", "save_figure",
 ]

@@ -830,11 +830,10 @@ class Model:
         clock("sum")
         # 5. integrate motion
         ext_force, ext_moment = self._external_loads()
-        worst, applied, worst_asleep = integrate(b.pos, b.vel, b.angle, b.omega, b.force, b.moment,
-                                   ext_force, ext_moment, b.mass, inv_mass, inv_inertia,
-                                   b.reach, b.flags, self._load, self.gravity, dt, alpha,
-                                   self._ledger, self._quiet, sleep_force, sleep_speed,
-                                   sleep_steps)
+        worst, applied, worst_asleep = integrate(
+            b.pos, b.vel, b.angle, b.omega, b.force, b.moment, ext_force, ext_moment, b.mass,
+            inv_mass, inv_inertia, b.reach, b.flags, self._load, self.gravity, dt, alpha,
+            self._ledger, self._quiet, sleep_force, sleep_speed, sleep_steps)
         self._applied = applied
         self._place_vertices()
         self.time += dt
