@@ -19,7 +19,7 @@ from .boundary import contact_forces, side_edges, stress_at, traction_loads
 from .contact.broad import broad_phase, max_travel, update_bbox
 from .contact.narrow import corner_candidates, edge_frames, narrow_phase, place_vertices
 from .contact.persist import (carry_slots, compact, contact_keys, inherit, key_width,
-                              match_contacts)
+                              match_contacts, refresh_geometry)
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
 from .geometry import as_polygon, as_polygons_and_shapes, first_overlap
 from .integrate import SAFETY_FACTOR, WAKE_FACTOR, Sleep, integrate, mass_scaling, stable_dt
@@ -164,6 +164,10 @@ class Model:
     blocks at rest stop being integrated until a load or a neighbour moves them; see
     Model.asleep).
     """
+
+    # Contacts that are the same as last step's keep their rows (narrow phase); off only
+    # in the test that checks this shortcut changes nothing.
+    REUSE_CONTACTS = True
 
     def __init__(self, gravity=(0.0, -9.81), joint=None, rounding=None):
         g = np.asarray(gravity, dtype=float)
@@ -944,9 +948,14 @@ class Model:
             self._narrow_out = (codes, floats)
             everything = True
         _, edge_world, edge_length = self._edge_data()
-        narrow_phase(self._candidates, b.vert_start, b.core_world, b.vert_world, edge_world,
-                     edge_length, b.convex, b.corner_length, b.radius, b.flags, tol, codes,
-                     floats, self._quiet, sleep_steps, everything)
+        changed = narrow_phase(self._candidates, b.vert_start, b.core_world, b.vert_world,
+                               edge_world, edge_length, b.convex, b.corner_length, b.radius,
+                               b.flags, tol, codes, floats, self._quiet, sleep_steps, everything)
+        if not everything and changed == 0 and self.REUSE_CONTACTS:
+            # the same contacts on the same features as last step: only their geometry
+            # is new, their rows and histories carry on as they are
+            refresh_geometry(old.slot, floats, old.normal, old.point, old.gap, old.length)
+            return
         new = Contacts()
         (new.a, new.b, new.corner, new.feature, new.kind, new.sub, new.slot, new.material,
          new.normal, new.point, new.gap, new.length) = compact(codes, floats, self._candidates,

@@ -35,3 +35,28 @@ def test_match_contacts_follows_the_feature_when_sub_keys_swap():
     same = match_contacts(keys, np.array([6, 7]), points, keys, np.array([6, 7]), points,
                           width, np.full(2, 1e-3))
     assert same.tolist() == [0, 1]
+
+
+def test_contacts_kept_as_they_are_match_a_full_relisting(monkeypatch):
+    """When no candidate's contacts changed, the narrow phase keeps last step's rows and
+    refreshes only their geometry: bit for bit what compacting and matching them anew
+    gives, over a run where blocks slide, open and close."""
+    import blockdem as bd
+    from blockdem.model import Model
+
+    def run(reuse):
+        monkeypatch.setattr(Model, "REUSE_CONTACTS", reuse)
+        model = bd.Model(gravity=(2.0, -9.81), joint=bd.Coulomb(kn=1e9, ks=1e8, friction=25.0))
+        model.add_block([(-1, -1), (6, -1), (6, 0), (-1, 0)], fixed=True)
+        model.add_blocks(bd.cut(bd.box(0, 0, 4, 3), [bd.JointSet(dip=30, spacing=1.0),
+                                                     bd.JointSet(dip=120, spacing=1.3)]))
+        model.add_disc((2.0, 3.5), 0.4)
+        model.cycle(600)
+        return model
+
+    fast, slow = run(True), run(False)
+    for name in fast._blocks.names():
+        assert np.array_equal(getattr(fast._blocks, name), getattr(slow._blocks, name)), name
+    for name in fast._contacts.names():
+        assert np.array_equal(getattr(fast._contacts, name), getattr(slow._contacts, name)), name
+    assert (fast.contacts.state & int(bd.ContactState.SLIPPED)).any()     # it did slide

@@ -327,14 +327,20 @@ def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edg
     Unless `everything`, a candidate whose two blocks did not move in the last step
     (quiet >= sleep_steps > 0: asleep, or fixed and still) keeps its rows of the last
     step: neither block moved, so neither did its contact.
+
+    Returns the number of candidates whose codes changed since the last step (which
+    contacts there are, on which features): 0 means the contacts are the same rows as
+    last step's (meaningless when `everything`, the rows being new).
     """
     n = len(candidates)
     cw, ed, el = core_world, edge_world, edge_length
     skip_still = sleep_steps > 0 and not everything
+    changed = 0
     for k in prange(n):
         ia, ib, i = candidates[k, 0], candidates[k, 1], candidates[k, 2]
         if skip_still and quiet[ia] >= sleep_steps and quiet[ib] >= sleep_steps:
             continue
+        was0, was1 = out_code[2 * k], out_code[2 * k + 1]
         out_code[2 * k] = -1
         out_code[2 * k + 1] = -1
         sb, eb = vert_start[ib], vert_start[ib + 1]
@@ -342,13 +348,16 @@ def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edg
         kind, feature = _nearest(cx, cy, sb, eb, (flags[ib] & _DISC) != 0, cw, ed, el)
         _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
                corner_length, radius, flags, tol, 2 * k, out_code, out_f)
-        if kind != _CE:
-            continue
         # a corner nested in a reflex corner of b also touches that corner's other edge
         for second in (_prev(feature, sb, eb), _next(feature, sb, eb)):
+            if kind != _CE:
+                break
             reflex = feature if second != _next(feature, sb, eb) else second
             if convex[reflex] or second == feature:
                 continue
             if _interior(_param(cx, cy, second, cw, ed, el)):
                 _touch(ia, ib, i, _CE, second, vert_start, cw, vert_world, ed, el, convex,
                        corner_length, radius, flags, tol, 2 * k + 1, out_code, out_f)
+        if out_code[2 * k] != was0 or out_code[2 * k + 1] != was1:
+            changed += 1
+    return changed

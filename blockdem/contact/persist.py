@@ -136,6 +136,18 @@ _CHUNK = 4096
 
 
 @njit(cache=True, parallel=True)
+def refresh_geometry(slot, floats, normal, point, gap, length):
+    """This step's geometry for contacts that are the same rows of narrow_phase's output
+    as last step's (narrow_phase changed no code), in place: compact and the history
+    search would only copy the rest."""
+    for c in prange(len(slot)):
+        r = slot[c]
+        normal[c, 0], normal[c, 1] = floats[r, 0], floats[r, 1]
+        point[c, 0], point[c, 1] = floats[r, 2], floats[r, 3]
+        gap[c], length[c] = floats[r, 4], floats[r, 5]
+
+
+@njit(cache=True, parallel=True)
 def compact(codes, floats, candidates, joint):
     """The rows of narrow_phase's output that hold a contact, as contact arrays:
     (a, b, corner, feature, kind, sub, slot, material, normal, point, gap, length);
