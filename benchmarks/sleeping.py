@@ -2,8 +2,8 @@
 
 For each size and scenario, examples/tunnel/tunnel.py's run() is timed twice in this
 process, with every block awake and with `Model.sleep = bd.Sleep()` (the default rule:
-a block sleeps after 100 steps below 2.5e-6 of the mean applied force, capped at a
-quarter of each solve's target).  Both runs are the same model, so the falling blocks
+a block sleeps after 100 steps below 2.5e-6 of the mean applied force, a quarter of
+the solves' target 1e-5).  Both runs are the same model, so the falling blocks
 are compared by id; the roof settlement (crown block) by its relative difference.
 
     python benchmarks/sleeping.py                      # small and medium, both scenarios

@@ -54,10 +54,11 @@ class Sleep:
 
     A sleeping block wakes when its unbalanced force exceeds WAKE_FACTOR (2) x ratio x
     the mean applied force.  Its unbalanced force counts in the static ratio like any
-    other, so within Model.solve(ratio=target) the ratio used is at most target /
-    (2 x WAKE_FACTOR): sleeping blocks can never hold a solve back from converging, and
-    the equilibrium it reports holds for them too.  The default 2.5e-6 is that bound
-    for solve's default target 1e-5.  Sleeping is meant for static solutions: in a
+    other; once the awake blocks of a Model.solve(ratio=target) are balanced, the
+    sleepers are woken and sleeping is held below target / (2 x WAKE_FACTOR) from then
+    on, so they can never hold a solve back from converging, and the equilibrium it
+    reports holds for them too.  The default 2.5e-6 is that bound for solve's default
+    target 1e-5, so with it the last check never has to wake anyone.  Sleeping is meant for static solutions: in a
     dynamic run a slow wave below the thresholds stops at sleeping blocks.
     """
 

@@ -394,7 +394,7 @@ class Model:
         if self._sleep_cap is not None:
             ratio = min(ratio, self._sleep_cap)
         size = self._skin / SKIN_FRACTION
-        closure = self._applied / (float(self._table()[:, :2].max()) * size)
+        closure = self._applied / (self._stiffness() * size)
         return ratio * self._applied, ratio * closure / dt, rule.steps
 
     def _ids(self, ids_or_mask):
@@ -424,7 +424,7 @@ class Model:
 
     def _stiffness(self):
         """The largest joint stiffness (Pa/m), which bounds the stable step."""
-        return float(np.max(joint_table(self.joints)[:, :2]))
+        return float(np.max(self._table()[:, :2]))
 
     @property
     def dt(self):

@@ -42,8 +42,8 @@ def wall(sleep):
 
 
 def settled_stack():
-    """The stack solved, then damped steps until its blocks sleep (a solve would cap
-    the sleeping ratio at a quarter of its own target)."""
+    """The stack solved, then damped steps until its blocks sleep (a solve stops as
+    soon as it converges, before every block has been quiet for 100 steps)."""
     model = stack()
     assert model.solve(ratio=1e-6).converged
     model.damping = 0.8

@@ -349,15 +349,15 @@ def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edg
         _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
                corner_length, radius, flags, tol, 2 * k, out_code, out_f)
         # a corner nested in a reflex corner of b also touches that corner's other edge
-        for second in (_prev(feature, sb, eb), _next(feature, sb, eb)):
-            if kind != _CE:
-                break
-            reflex = feature if second != _next(feature, sb, eb) else second
-            if convex[reflex] or second == feature:
-                continue
-            if _interior(_param(cx, cy, second, cw, ed, el)):
-                _touch(ia, ib, i, _CE, second, vert_start, cw, vert_world, ed, el, convex,
-                       corner_length, radius, flags, tol, 2 * k + 1, out_code, out_f)
+        if kind == _CE:
+            for second in (_prev(feature, sb, eb), _next(feature, sb, eb)):
+                reflex = feature if second != _next(feature, sb, eb) else second
+                if convex[reflex] or second == feature:
+                    continue
+                if _interior(_param(cx, cy, second, cw, ed, el)):
+                    _touch(ia, ib, i, _CE, second, vert_start, cw, vert_world, ed, el,
+                           convex, corner_length, radius, flags, tol, 2 * k + 1, out_code,
+                           out_f)
         if out_code[2 * k] != was0 or out_code[2 * k + 1] != was1:
             changed += 1
     return changed
