@@ -281,11 +281,12 @@ CHECKPOINT_SAVED = ("gravity", "rounding", "joints", "damping", "viscous", "time
                     "_blocks", "_contacts", "_pairs", "_candidates", "_groups",
                     "_relisted", "_broad_pos", "_broad_angle", "_broad_stale", "_skin", "_touch", "_user_dt", "_force_c",
                     "_load", "_ratio", "_histories", "_insitu", "_relax", "_ledger",
-                    "sleep", "_applied", "_quiet")
+                    "sleep", "_applied", "_quiet", "_narrow_out")
 # Not saved: `_good`, the rollback state of an unstable run; every entry point (cycle,
 # run, solve) renews it before stepping, and a loaded model starts with its own state.
-# _good is the rollback state (load makes a new one); progress is a display choice
-CHECKPOINT_SKIPPED = ("_good", "progress", "threads", "_stage_times", "_clock", "_narrow_out",
+# _good is the rollback state (load makes a new one); progress is a display choice;
+# _row_of is derived from the contacts' slots at the first step
+CHECKPOINT_SKIPPED = ("_good", "progress", "threads", "_stage_times", "_clock", "_row_of",
                       "_table_key", "_table_cache", "_edges", "_sleep_cap", "_ratio_awake")
 
 _MODEL_FLOATS = ("damping", "viscous", "time", "_skin", "_touch", "_ratio")
@@ -358,6 +359,8 @@ def save_model(model, path):
     arrays["step"] = np.int64(model.step)
     arrays["_broad_stale"] = np.bool_(model._broad_stale)
     arrays["_relisted"] = np.bool_(model._relisted)
+    # last step's narrow phase: the next one tells from it which contacts changed
+    arrays["_narrow_out.codes"], arrays["_narrow_out.floats"], _ = model._narrow_out
     for joint in model.joints:
         meta["joints"].append({f.name: getattr(joint, f.name) for f in dc_fields(joint)})
     meta["insitu"] = model._insitu is not None
@@ -497,6 +500,10 @@ def _build_model(data, meta):
     model._broad_stale = bool(data["_broad_stale"])
     if "_relisted" in data:
         model._relisted = bool(data["_relisted"])
+    if "_narrow_out.codes" in data:
+        codes = data["_narrow_out.codes"]
+        model._narrow_out = (codes, data["_narrow_out.floats"],
+                             np.zeros(len(codes) // 2, dtype=np.uint8))
     if meta["insitu"]:
         model._insitu = (data["insitu.stress"], data["insitu.gradient"],
                          float(data["insitu.datum"]))

@@ -19,7 +19,7 @@ from .boundary import contact_forces, side_edges, stress_at, traction_loads
 from .contact.broad import broad_phase, max_travel, update_bbox
 from .contact.narrow import corner_candidates, edge_frames, narrow_phase, place_vertices
 from .contact.persist import (carry_slots, compact, contact_keys, inherit, key_width,
-                              match_contacts, refresh_geometry)
+                              match_contacts, patch_contacts, refresh_geometry, slot_rows)
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
 from .geometry import as_polygon, as_polygons_and_shapes, first_overlap
 from .integrate import SAFETY_FACTOR, WAKE_FACTOR, Sleep, integrate, mass_scaling, stable_dt
@@ -48,6 +48,9 @@ ENERGY_CREATED_LIMIT = 0.1
 ENERGY_CHECK_EVERY = 100
 # Area fraction of a block across an excavation outline that counts as straddling it.
 STRADDLE_FRACTION = 1e-3
+# When more than this fraction of the candidates' contacts changed in a step, the
+# contacts are compacted anew in parallel rather than patched in place one by one.
+PATCH_FRACTION = 0.25
 # Models with fewer live blocks step on one thread (see Model._thread_count).
 PARALLEL_MIN_BLOCKS = 2000
 # Loops shorter than this show no progress bar unless asked to.
@@ -193,7 +196,9 @@ class Model:
         self._candidates = np.zeros((0, 3), dtype=np.int64)   # corner a, block b, corner
         self._groups = np.zeros((0, 2), dtype=np.int64)       # candidate range of each pair
         self._relisted = True       # candidates listed anew since the last narrow phase
-        self._narrow_out = (np.empty(0, dtype=np.int64), np.empty((0, 6)))  # reused
+        # narrow phase output (codes, floats, changed_at), reused; contact row of each row
+        self._narrow_out = (np.empty(0, dtype=np.int64), np.empty((0, 6)), np.empty(0, np.uint8))
+        self._row_of = None
         self._broad_pos = np.zeros((0, 2))
         self._broad_angle = np.zeros(0)
         self._broad_stale = True
@@ -938,24 +943,58 @@ class Model:
     def _narrow_phase(self, sleep_steps=0):
         """This step's contacts; with sleeping on (sleep_steps > 0), the candidates of two
         blocks that did not move keep last step's rows."""
-        b, old = self._blocks, self._contacts
+        b = self._blocks
         tol = 0.25 * self._skin
-        codes, floats = self._narrow_out
+        codes, floats, changed_at = self._narrow_out
         everything = self._relisted
-        if len(codes) != 2 * len(self._candidates):     # the candidates were listed anew
-            codes = np.empty(2 * len(self._candidates), dtype=np.int64)
-            floats = np.empty((2 * len(self._candidates), 6))
-            self._narrow_out = (codes, floats)
+        k = len(self._candidates)
+        if len(codes) != 2 * k:     # the candidates were listed anew
+            codes = np.empty(2 * k, dtype=np.int64)
+            floats = np.zeros((2 * k, 6))
+            changed_at = np.empty(k, dtype=np.uint8)
+            self._narrow_out = (codes, floats, changed_at)
             everything = True
         _, edge_world, edge_length = self._edge_data()
         changed = narrow_phase(self._candidates, b.vert_start, b.core_world, b.vert_world,
                                edge_world, edge_length, b.convex, b.corner_length, b.radius,
-                               b.flags, tol, codes, floats, self._quiet, sleep_steps, everything)
-        if not everything and changed == 0 and self.REUSE_CONTACTS:
-            # the same contacts on the same features as last step: only their geometry
-            # is new, their rows and histories carry on as they are
-            refresh_geometry(old.slot, floats, old.normal, old.point, old.gap, old.length)
-            return
+                               b.flags, tol, codes, floats, changed_at, self._quiet, sleep_steps,
+                               everything)
+        if everything or not self.REUSE_CONTACTS or not self._patch(changed, tol):
+            self._relist_contacts(tol)
+        if len(self._force_c) != self._contacts.n:
+            self._force_c = np.zeros((self._contacts.n, 2))
+
+    def _patch(self, changed, tol):
+        """Update the contacts in place when few candidates' contacts changed (their rows
+        by the rules of the full path, every other row as it is): False when too many
+        did, for the parallel full path."""
+        c = self._contacts
+        codes, floats, changed_at = self._narrow_out
+        if changed > PATCH_FRACTION * len(self._candidates):
+            return False
+        if self._row_of is None or len(self._row_of) != len(codes):
+            self._row_of = slot_rows(c.slot, len(codes))
+        if changed:
+            b, table = self._blocks, self._table()
+            n = -c.n
+            while n < 0:
+                r = c.room(-n)
+                n = patch_contacts(
+                    changed_at, codes, floats, self._candidates, self._groups, b.joint, b.radius,
+                    tol, self._row_of, c.n, r["a"], r["b"], r["corner"], r["feature"], r["kind"],
+                    r["sub"], r["slot"], r["material"], r["normal"], r["point"], r["gap"],
+                    r["length"], r["un0"], r["us"], r["fn"], r["fs"], r["state"], b.flags,
+                    (table[:, 3] > 0) | (table[:, 4] > 0), self._touch, int(BlockFlag.FRESH),
+                    int(ContactState.OPEN), int(ContactState.BONDED))
+            c.keep(n)
+        refresh_geometry(c.slot, floats, c.normal, c.point, c.gap, c.length)
+        return True
+
+    def _relist_contacts(self, tol):
+        """All contacts anew from the narrow phase's rows, each continuing the history of
+        the contact it was last step."""
+        b, old = self._blocks, self._contacts
+        codes, floats, _ = self._narrow_out
         new = Contacts()
         (new.a, new.b, new.corner, new.feature, new.kind, new.sub, new.slot, new.material,
          new.normal, new.point, new.gap, new.length) = compact(codes, floats, self._candidates,
@@ -972,7 +1011,7 @@ class Model:
             self._relisted = False
         else:                     # same candidates: a contact keeps its slot
             source = carry_slots(old.slot, old.feature, old.point, new.slot, new.feature,
-                                 new.point, self._groups, reach, 2 * len(self._candidates))
+                                 new.point, self._groups, reach, len(codes))
         for name in ("un0", "us", "fn", "fs"):
             setattr(new, name, np.empty(new.n))
         new.state = np.empty(new.n, dtype=np.int64)
@@ -982,8 +1021,7 @@ class Model:
                 int(BlockFlag.FRESH), int(ContactState.OPEN), int(ContactState.BONDED),
                 new.un0, new.us, new.fn, new.fs, new.state)
         self._contacts = new
-        if len(self._force_c) != new.n:
-            self._force_c = np.zeros((new.n, 2))
+        self._row_of = slot_rows(new.slot, len(codes))
 
     def _unstable(self, dt, why):
         """Stop a run that went unstable: name the step, the blocks and the likely cause,

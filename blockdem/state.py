@@ -159,9 +159,38 @@ class Contacts:
             setattr(self, name, np.zeros((n, 2)))
         for name in self.FIELDS1:
             setattr(self, name, np.zeros(n, dtype=np.int64 if name in self.INTS else np.float64))
+        self._room = None         # (buffers, the views of them last handed out)
 
     def names(self):
         return self.FIELDS2 + self.FIELDS1
+
+    def room(self, n):
+        """Buffers (dict name -> array) of at least n rows that begin with the contacts,
+        so they can be updated in place and then cut to length with `keep`.  Reused
+        while the arrays are the ones `keep` set; otherwise, or when short, new ones
+        with a quarter to spare."""
+        names = self.names()
+        if self._room is not None:
+            buffers, views = self._room
+            if (len(buffers["a"]) >= n
+                    and all(getattr(self, name) is views[name] for name in names)):
+                return buffers
+        size = max(n, self.n + self.n // 4 + 16)
+        buffers = {}
+        for name in names:
+            now = getattr(self, name)
+            buffers[name] = np.empty((size,) + now.shape[1:], dtype=now.dtype)
+            buffers[name][:self.n] = now
+        self._room = (buffers, {name: getattr(self, name) for name in names})
+        return buffers
+
+    def keep(self, n):
+        """The first n rows of the buffers of `room` are the contacts."""
+        buffers, views = self._room
+        for name in self.names():
+            views[name] = buffers[name][:n]
+            setattr(self, name, views[name])
+        self.n = n
 
     def snapshot(self):
         return {name: getattr(self, name).copy() for name in self.names()}

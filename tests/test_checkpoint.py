@@ -75,6 +75,9 @@ def assert_same_state(a, b):
                 np.testing.assert_array_equal(x[key].step, y[key].step)
                 np.testing.assert_array_equal(x[key].time, y[key].time)
                 np.testing.assert_array_equal(x[key].value, y[key].value)
+        elif name == "_narrow_out":      # codes and floats; changed_at is scratch
+            for u, v in zip(x[:2], y[:2]):
+                assert u.dtype == v.dtype and np.array_equal(u, v), name
         elif name in ("_insitu", "_relax"):
             assert (x is None) == (y is None), name
             if x is not None:
@@ -95,7 +98,8 @@ def test_every_model_attribute_is_known():
     assert set(vars(model)) <= known, sorted(set(vars(model)) - known)
     assert not set(CHECKPOINT_SAVED) & set(CHECKPOINT_SKIPPED)
     assert set(vars(model._blocks)) == set(Blocks().names()) | {"n"}
-    assert set(vars(model._contacts)) == set(Contacts().names()) | {"n"}
+    # _room: spare capacity for patching in place, whose live rows are the arrays
+    assert set(vars(model._contacts)) == set(Contacts().names()) | {"n", "_room"}
 
 
 def test_unknown_attribute_refused(tmp_path):

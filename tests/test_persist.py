@@ -6,7 +6,9 @@ the other edge every few steps."""
 
 import numpy as np
 
-from blockdem.contact.persist import carry_slots, contact_keys, key_width, match_contacts
+from blockdem.contact.persist import (carry_slots, compact, contact_keys, inherit, key_width,
+                                      match_contacts, patch_contacts, slot_rows)
+from blockdem.state import Contacts
 
 
 def test_carry_slots_follows_the_feature_when_sub_rows_swap():
@@ -37,26 +39,161 @@ def test_match_contacts_follows_the_feature_when_sub_keys_swap():
     assert same.tolist() == [0, 1]
 
 
-def test_contacts_kept_as_they_are_match_a_full_relisting(monkeypatch):
-    """When no candidate's contacts changed, the narrow phase keeps last step's rows and
-    refreshes only their geometry: bit for bit what compacting and matching them anew
-    gives, over a run where blocks slide, open and close."""
+STEPS = 2000
+
+
+def _sliding_scene(monkeypatch, reuse):
+    """Jointed blocks on a base under tilted gravity, a disc dropped on them: blocks
+    slide, open and close."""
     import blockdem as bd
     from blockdem.model import Model
 
-    def run(reuse):
-        monkeypatch.setattr(Model, "REUSE_CONTACTS", reuse)
-        model = bd.Model(gravity=(2.0, -9.81), joint=bd.Coulomb(kn=1e9, ks=1e8, friction=25.0))
-        model.add_block([(-1, -1), (6, -1), (6, 0), (-1, 0)], fixed=True)
-        model.add_blocks(bd.cut(bd.box(0, 0, 4, 3), [bd.JointSet(dip=30, spacing=1.0),
-                                                     bd.JointSet(dip=120, spacing=1.3)]))
-        model.add_disc((2.0, 3.5), 0.4)
-        model.cycle(600)
-        return model
+    monkeypatch.setattr(Model, "REUSE_CONTACTS", reuse)
+    model = bd.Model(gravity=(2.0, -9.81), joint=bd.Coulomb(kn=1e9, ks=1e8, friction=25.0))
+    model.add_block([(-1, -1), (6, -1), (6, 0), (-1, 0)], fixed=True)
+    model.add_blocks(bd.cut(bd.box(0, 0, 4, 3), [bd.JointSet(dip=30, spacing=1.0),
+                                                 bd.JointSet(dip=120, spacing=1.3)]))
+    model.add_disc((2.0, 3.5), 0.4)
+    return model
 
-    fast, slow = run(True), run(False)
-    for name in fast._blocks.names():
-        assert np.array_equal(getattr(fast._blocks, name), getattr(slow._blocks, name)), name
-    for name in fast._contacts.names():
-        assert np.array_equal(getattr(fast._contacts, name), getattr(slow._contacts, name)), name
+
+def _by_slot(contacts):
+    order = np.argsort(contacts.slot)
+    return {name: getattr(contacts, name)[order] for name in contacts.names()}
+
+
+def test_contacts_patched_in_place_are_those_of_a_full_relisting(monkeypatch):
+    """Each step, the contacts the narrow phase keeps or patches in place (only the
+    candidates whose contacts changed are redone) are, row for row by slot, bit for bit
+    those that compacting and matching all of them anew gives: same blocks, corners,
+    features, geometry and histories."""
+    import copy
+
+    from blockdem.model import Model
+
+    model = _sliding_scene(monkeypatch, True)
+    model.cycle(1)
+    real = Model._narrow_phase
+    seen = {"patched": 0, "fewer": 0, "more": 0}
+
+    def checked(self, sleep_steps=0):
+        twin = copy.deepcopy(self)
+        twin.REUSE_CONTACTS = False
+        before = self._contacts.n
+        real(self, sleep_steps)
+        real(twin, sleep_steps)
+        changed = int(self._narrow_out[2].sum())
+        if 0 < changed and not self._relisted and twin._contacts is not self._contacts:
+            seen["patched"] += 1
+            seen["fewer"] += self._contacts.n < before
+            seen["more"] += self._contacts.n > before
+        mine, full = _by_slot(self._contacts), _by_slot(twin._contacts)
+        for name in mine:
+            assert np.array_equal(mine[name], full[name]), (self.step, name)
+        row_of = np.full(len(self._narrow_out[0]), -1)
+        row_of[self._contacts.slot] = np.arange(self._contacts.n)
+        assert np.array_equal(self._row_of, row_of)
+
+    monkeypatch.setattr(Model, "_narrow_phase", checked)
+    model.cycle(STEPS)
+    # contacts were patched, and their number both fell and grew
+    assert seen["patched"] > 20 and seen["fewer"] > 0 and seen["more"] > 0, seen
+
+
+def test_patched_contacts_run_as_the_full_relisting(monkeypatch):
+    """A run whose contacts are patched in place follows the run that compacts them anew
+    every step: only the order of the rows differs (the forces on a block are summed in
+    another order), so positions agree to round-off, 1e-9 m after 600 steps."""
+    import blockdem as bd
+
+    fast, slow = _sliding_scene(monkeypatch, True), None
+    fast.cycle(600)
+    slow = _sliding_scene(monkeypatch, False)
+    slow.cycle(600)
+    assert np.abs(fast.position - slow.position).max() < 1e-9
+    assert np.abs(fast.angle - slow.angle).max() < 1e-9
+    mine, full = _by_slot(fast._contacts), _by_slot(slow._contacts)
+    assert np.array_equal(mine["slot"], full["slot"])
+    assert np.array_equal(mine["state"], full["state"])
+    assert np.allclose(mine["fn"], full["fn"], rtol=1e-6, atol=1e-6 * np.abs(full["fn"]).max())
     assert (fast.contacts.state & int(bd.ContactState.SLIPPED)).any()     # it did slide
+
+
+def _contacts_of(codes, floats, candidates, joint):
+    c = Contacts()
+    (c.a, c.b, c.corner, c.feature, c.kind, c.sub, c.slot, c.material, c.normal, c.point,
+     c.gap, c.length) = compact(codes, floats, candidates, joint)
+    c.n = len(c.a)
+    return c
+
+
+def test_patch_contacts_gives_the_rows_of_compact_carry_slots_and_inherit():
+    """Random changes of random candidates (contacts appear, vanish, change feature,
+    pass to the other side of their pair, swap sub-rows): patching the changed ones in
+    place gives, row for row by slot, exactly what the full path gives."""
+    rng = np.random.default_rng(7)
+    n_blocks, k = 30, 240
+    joint = rng.integers(0, 2, n_blocks)
+    radius = rng.uniform(0.01, 0.02, n_blocks)
+    flags = np.where(rng.random(n_blocks) < 0.2, 16, 0).astype(np.int64)   # 16: FRESH
+    bondable = np.array([False, True])
+    # pairs of 1 to 4 candidates, both ways round
+    candidates, groups, q = [], [], 0
+    while q < k:
+        size = min(int(rng.integers(1, 5)), k - q)
+        ia, ib = rng.choice(n_blocks, 2, replace=False)
+        for m in range(size):
+            candidates.append((ia, ib, 4 * ia + m) if m % 2 == 0 else (ib, ia, 4 * ib + m))
+            groups.append((q, q + size))
+        q += size
+    candidates, groups = np.array(candidates), np.array(groups)
+    for trial in range(30):
+        old_codes = np.where(rng.random(2 * k) < 0.5, rng.integers(0, 8, 2 * k), -1)
+        floats = rng.uniform(-0.01, 0.01, (2 * k, 6))
+        old = _contacts_of(old_codes, floats, candidates, joint)
+        for name in ("un0", "us", "fn", "fs"):
+            setattr(old, name, rng.random(old.n))
+        old.state = rng.integers(0, 64, old.n)
+        changed_at = (rng.random(k) < 0.1).astype(np.uint8)
+        new_codes = old_codes.copy()
+        for q in np.flatnonzero(changed_at):
+            rows = new_codes[2 * q:2 * q + 2]
+            choice = rng.integers(4)
+            if choice == 0:
+                rows[:] = rows[::-1].copy()                   # sub-rows swap
+            else:
+                rows[:] = np.where(rng.random(2) < 0.5, rng.integers(0, 8, 2), -1)
+        new_floats = floats + rng.uniform(-1e-3, 1e-3, floats.shape)
+        tol, touch = 5e-3, 1e-3
+        # the full path
+        new = _contacts_of(new_codes, new_floats, candidates, joint)
+        reach = radius[new.a] + radius[new.b] + tol
+        source = carry_slots(old.slot, old.feature, old.point, new.slot, new.feature, new.point,
+                             groups, reach, 2 * k)
+        for name in ("un0", "us", "fn", "fs"):
+            setattr(new, name, np.empty(new.n))
+        new.state = np.empty(new.n, dtype=np.int64)
+        inherit(source, old.un0, old.us, old.fn, old.fs, old.state, new.a, new.b, new.gap,
+                new.material, flags, bondable, touch, 16, 2, 1, new.un0, new.us, new.fn,
+                new.fs, new.state)
+        # the patch, on room for the rows it may add
+        row_of = slot_rows(old.slot, 2 * k)
+        r = old.room(old.n + 2 * k)
+        n = patch_contacts(changed_at, new_codes, new_floats, candidates, groups, joint, radius,
+                           tol, row_of, old.n, r["a"], r["b"], r["corner"], r["feature"],
+                           r["kind"], r["sub"], r["slot"], r["material"], r["normal"],
+                           r["point"], r["gap"], r["length"], r["un0"], r["us"], r["fn"],
+                           r["fs"], r["state"], flags, bondable, touch, 16, 2, 1)
+        old.keep(n)
+        # the unchanged rows' geometry is refreshed by refresh_geometry, not the patch
+        unchanged = changed_at[old.slot // 2] == 0
+        mine, full = _by_slot(old), _by_slot(new)
+        assert n == new.n
+        for name in mine:
+            if name in ("normal", "point", "gap", "length"):
+                keep = changed_at[mine["slot"] // 2] == 1
+                assert np.array_equal(mine[name][keep], full[name][keep]), (trial, name)
+            else:
+                assert np.array_equal(mine[name], full[name]), (trial, name)
+        assert np.array_equal(row_of, slot_rows(old.slot, 2 * k))
+        assert unchanged.any()

@@ -28,6 +28,9 @@ END_TOLERANCE = 1e-9
 # share fades linearly to zero at this angle, so the stiffness stays continuous.
 PARALLEL_DEGREES = 10.0
 _COS_PARALLEL = np.cos(np.radians(PARALLEL_DEGREES))
+# The helpers below are inlined by numba itself (inline='always'): a call left to LLVM
+# passes each array with an atomic reference count, which made the narrow phase 1.8x
+# slower on one thread and kept two threads from scaling.
 
 
 @njit(cache=True, parallel=True)
@@ -83,34 +86,34 @@ def edge_frames(vert_start, vert_local, core_local):
     return direction, length
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _param(cx, cy, j, cw, ed, el):
     """Parameter t of the projection of c on core edge j (0 at its start, 1 at its end)."""
     return ((cx - cw[j, 0]) * ed[j, 2] + (cy - cw[j, 1]) * ed[j, 3]) / el[j, 1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _interior(t):
     return END_TOLERANCE < t < 1.0 - END_TOLERANCE
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _next(v, start, end):
     return v + 1 if v + 1 < end else start
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _prev(v, start, end):
     return v - 1 if v > start else end - 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _side(cx, cy, j, cw, ed):
     """Signed distance of c from the line of core edge j, positive outside a CCW polygon."""
     return (cx - cw[j, 0]) * ed[j, 3] - (cy - cw[j, 1]) * ed[j, 2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _shared_length(vw, ed, el, e, f):
     """Overlap (m) of polygon edge e (from vertex e to the next) with the antiparallel
     edge f, weighted by how nearly antiparallel they are (1 when exactly, 0 beyond
@@ -126,7 +129,7 @@ def _shared_length(vw, ed, el, e, f):
     return weight * max(overlap, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _nearest(cx, cy, sb, eb, b_disc, cw, ed, el):
     """Nearest feature of a core outline (vertices sb:eb of cw, edge directions ed and
     lengths el) to the point c: (CORNER_EDGE, edge start) when it lies inside an edge,
@@ -157,7 +160,7 @@ def _nearest(cx, cy, sb, eb, b_disc, cw, ed, el):
     return _CC, feature
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw, ed, el):
     """Whether corner i (centre c) against b's edge is the same touch as a corner of that
     edge against an edge of a at i: nearly parallel edges crossed by less than the
@@ -173,7 +176,7 @@ def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw, ed, el)
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _separation(cx, cy, radii, kind, feature, sb, eb, b_disc, convex, cw, ed):
     """(gap, nx, ny) of corner centre c against `feature` of the core outline sb:eb:
     gap = distance to the feature - radii, signed (negative when overlapping)."""
@@ -198,7 +201,7 @@ def _separation(cx, cy, radii, kind, feature, sb, eb, b_disc, convex, cw, ed):
     return d - radii, nx, ny
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
            corner_length, radius, flags, tol, slot, out_code, out_f):
     """Write the contact of corner i of ia against `feature` of ib if it is within `tol`
@@ -312,8 +315,8 @@ def corner_candidates(pairs, vert_start, core_world, edge_world, edge_length, co
 
 @njit(cache=True, parallel=True)
 def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edge_length, convex,
-                 corner_length, radius, flags, tol, out_code, out_f, quiet, sleep_steps,
-                 everything):
+                 corner_length, radius, flags, tol, out_code, out_f, changed_at, quiet,
+                 sleep_steps, everything):
     """This step's contacts of the candidate corners: gap below `tol` (m), written into
     out_code int64[2k] (2 x feature + kind, the feature a vertex row of b) and out_f
     float64[2k, 6] (normal x, y, point x, y, gap, length), reused from step to step.
@@ -329,8 +332,9 @@ def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edg
     step: neither block moved, so neither did its contact.
 
     Returns the number of candidates whose codes changed since the last step (which
-    contacts there are, on which features): 0 means the contacts are the same rows as
-    last step's (meaningless when `everything`, the rows being new).
+    contacts there are, on which features), and marks them in changed_at (uint8[k]): 0
+    means the contacts are the same rows as last step's (meaningless when `everything`,
+    the rows being new).
     """
     n = len(candidates)
     cw, ed, el = core_world, edge_world, edge_length
@@ -338,6 +342,7 @@ def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edg
     changed = 0
     for k in prange(n):
         ia, ib, i = candidates[k, 0], candidates[k, 1], candidates[k, 2]
+        changed_at[k] = 0
         if skip_still and quiet[ia] >= sleep_steps and quiet[ib] >= sleep_steps:
             continue
         was0, was1 = out_code[2 * k], out_code[2 * k + 1]
@@ -359,5 +364,6 @@ def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edg
                            convex, corner_length, radius, flags, tol, 2 * k + 1, out_code,
                            out_f)
         if out_code[2 * k] != was0 or out_code[2 * k + 1] != was1:
+            changed_at[k] = 1
             changed += 1
     return changed

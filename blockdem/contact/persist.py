@@ -10,6 +10,10 @@ history of its own edge, not of its row.  Either way, a contact that is new but 
 where a contact of the same pair sat last step (a flush corner handed from one block to
 the other) inherits that history too.  Unmatched old contacts are gone; unmatched new
 ones are new.
+
+Most steps change the contacts of only a few candidates (a corner-corner touch where
+four blocks meet passing from one side to the other): patch_contacts then updates
+those rows in place, by the same rules, instead of compacting all of them anew.
 """
 
 import numpy as np
@@ -214,3 +218,130 @@ def inherit(source, old_un0, old_us, old_fn, old_fs, old_state, a, b, gap, mater
             state[c] = open_flag
         elif ((flags[a[c]] | flags[b[c]]) & fresh_flag) and bondable[material[c]]:
             state[c] = bonded_flag
+
+
+@njit(cache=True)
+def slot_rows(slot, n_slots):
+    """Contact row of each row of narrow_phase's output, -1 where it holds none."""
+    row_of = np.full(n_slots, -1, dtype=np.int64)
+    for c in range(len(slot)):
+        row_of[slot[c]] = c
+    return row_of
+
+
+@njit(cache=True)
+def patch_contacts(changed_at, codes, floats, candidates, groups, joint, radius, tol, row_of,
+                   n, a, b, corner, feature, kind, sub, slot, material, normal, point, gap,
+                   length, un0, us, fn, fs, state, flags, bondable, touch, fresh_flag,
+                   open_flag, bonded_flag):
+    """Contacts of the candidates whose codes changed (changed_at: uint8[k]) updated in
+    place, with the histories carry_slots and inherit would give them; every other row
+    stays where it is.  Returns the new number of contacts, or minus the rows needed
+    when the arrays (capacity >= n, contact arrays as in state.Contacts) are too short,
+    having changed nothing.
+
+    The rows of the changed candidates are freed; their new contacts take the freed
+    rows in order, then rows after the last; freed rows left over are filled with the
+    last rows.  row_of (slot_rows) is kept up to date.
+    """
+    # the changed candidates' new contacts (slot order) and old rows
+    count_new = 0
+    count_old = 0
+    for q in range(len(changed_at)):
+        if changed_at[q]:
+            for r in (2 * q, 2 * q + 1):
+                count_new += codes[r] >= 0
+                count_old += row_of[r] >= 0
+    n_after = n - count_old + count_new
+    if n_after > len(a):
+        return -n_after
+    new_slot = np.empty(count_new, dtype=np.int64)
+    old_row = np.empty(count_old, dtype=np.int64)
+    i = j = 0
+    for q in range(len(changed_at)):
+        if changed_at[q]:
+            for r in (2 * q, 2 * q + 1):
+                if codes[r] >= 0:
+                    new_slot[i] = r
+                    i += 1
+                if row_of[r] >= 0:
+                    old_row[j] = row_of[r]
+                    j += 1
+    # sources, rule by rule as carry_slots (the unchanged rows claim their own by rule 0)
+    source = np.full(count_new, -1, dtype=np.int64)
+    claimed = np.zeros(n, dtype=np.bool_)
+    for rule in range(3):
+        for c in range(count_new):
+            if source[c] >= 0:
+                continue
+            r = row_of[new_slot[c] ^ 1 if rule == 1 else new_slot[c]]
+            if r >= 0 and not claimed[r] and (rule == 2 or feature[r] == codes[new_slot[c]] // 2):
+                source[c] = r
+                claimed[r] = True
+    for c in range(count_new):
+        if source[c] >= 0:
+            continue
+        s = new_slot[c]
+        q = s // 2
+        reach = radius[candidates[q, 0]] + radius[candidates[q, 1]] + tol
+        best, best_d2 = -1, reach * reach
+        for t in range(2 * groups[q, 0], 2 * groups[q, 1]):
+            r = row_of[t]
+            if r < 0 or claimed[r] or not changed_at[t // 2]:
+                continue
+            d2 = (point[r, 0] - floats[s, 2]) ** 2 + (point[r, 1] - floats[s, 3]) ** 2
+            if d2 <= best_d2:
+                best, best_d2 = r, d2
+        if best >= 0:
+            claimed[best] = True
+        source[c] = best
+    # histories read before any row is written
+    h_un0, h_us, h_fn, h_fs = (np.zeros(count_new), np.zeros(count_new), np.zeros(count_new),
+                               np.zeros(count_new))
+    h_state = np.zeros(count_new, dtype=np.int64)
+    for c in range(count_new):
+        r = source[c]
+        if r >= 0:
+            h_un0[c], h_us[c], h_fn[c], h_fs[c], h_state[c] = un0[r], us[r], fn[r], fs[r], state[r]
+    old_row.sort()
+    for r in old_row:
+        row_of[slot[r]] = -1
+    for c in range(count_new):
+        row = old_row[c] if c < count_old else n + c - count_old
+        s = new_slot[c]
+        q = s // 2
+        ia, ib = candidates[q, 0], candidates[q, 1]
+        a[row], b[row], corner[row] = ia, ib, candidates[q, 2]
+        feature[row], kind[row], sub[row], slot[row] = codes[s] // 2, codes[s] % 2, s % 2, s
+        material[row] = max(joint[ia], joint[ib])
+        normal[row, 0], normal[row, 1] = floats[s, 0], floats[s, 1]
+        point[row, 0], point[row, 1] = floats[s, 2], floats[s, 3]
+        gap[row], length[row] = floats[s, 4], floats[s, 5]
+        un0[row], us[row], fn[row], fs[row] = h_un0[c], h_us[c], h_fn[c], h_fs[c]
+        state[row] = h_state[c]
+        if source[c] < 0:
+            if gap[row] > touch:
+                state[row] = open_flag
+            elif ((flags[ia] | flags[ib]) & fresh_flag) and bondable[material[row]]:
+                state[row] = bonded_flag
+        row_of[s] = row
+    # freed rows left over: fill them with the last rows
+    hole = np.zeros(n, dtype=np.bool_)
+    for c in range(count_new, count_old):
+        hole[old_row[c]] = True
+    last = n - 1
+    for c in range(count_new, count_old):
+        h = old_row[c]
+        if h >= n_after:
+            break
+        while hole[last]:
+            last -= 1
+        a[h], b[h], corner[h], feature[h] = a[last], b[last], corner[last], feature[last]
+        kind[h], sub[h], slot[h], material[h] = kind[last], sub[last], slot[last], material[last]
+        normal[h, 0], normal[h, 1] = normal[last, 0], normal[last, 1]
+        point[h, 0], point[h, 1] = point[last, 0], point[last, 1]
+        gap[h], length[h], un0[h], us[h] = gap[last], length[last], un0[last], us[last]
+        fn[h], fs[h], state[h] = fn[last], fs[last], state[last]
+        row_of[slot[h]] = h
+        last -= 1
+    return n_after
