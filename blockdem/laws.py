@@ -76,16 +76,16 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
             quiet[ia] = 0       # several contacts may write the same 0: a benign race
             quiet[ib] = 0
         dus = vs * dt
-        row = table[material[c]]
+        mat = material[c]
         L = length[c]
-        kn = row[0] * L
-        ks = row[1] * L
+        kn = table[mat, 0] * L
+        ks = table[mat, 1] * L
         was_open = (state[c] & _OPEN) != 0
         st = state[c] & ~(_SLIP | _OPEN)
         dilation = 0.0
         bonded = (st & _BONDED) != 0
         f_n = kn * (un0[c] - gap[c])
-        tension = row[4] * L if bonded else 0.0
+        tension = table[mat, 4] * L if bonded else 0.0
         if f_n < -tension and un0[c] - gap[c] < -OPENING_TOLERANCE:
             if bonded:
                 st = (st & ~_BONDED) | _BROKEN
@@ -98,12 +98,12 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
         else:
             f_n = max(f_n, -tension)
             f_s = fs[c] - ks * dus
-            limit = f_n * row[2] + (row[3] * L if bonded else 0.0)
+            limit = f_n * table[mat, 2] + (table[mat, 3] * L if bonded else 0.0)
             if abs(f_s) > limit:
                 if bonded:
                     st = (st & ~_BONDED) | _BROKEN
                     peak = max(limit, 0.0)
-                    limit = f_n * row[2]
+                    limit = f_n * table[mat, 2]
                     # the shear spring unloads from the peak to the residual strength
                     bonds += 0.5 * (peak * peak - max(limit, 0.0) ** 2) / ks
                 limit = max(limit, 0.0)
@@ -111,8 +111,8 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
                 friction += limit * (abs(f_s) - limit) / ks
                 f_s = limit if f_s > 0.0 else -limit
                 st |= _SLIP | _SLIPPED
-                if abs(us[c]) < row[6]:
-                    dilation = abs(dus) * row[5]
+                if abs(us[c]) < table[mat, 6]:
+                    dilation = abs(dus) * table[mat, 5]
                     un0[c] += dilation
                     # that share of the shear work lifts the joint instead of heating it
                     friction += -f_n * dilation

@@ -19,7 +19,7 @@ from .boundary import contact_forces, side_edges, stress_at, traction_loads
 from .contact.broad import broad_phase, max_travel, update_bbox
 from .contact.narrow import corner_candidates, edge_frames, narrow_phase, place_vertices
 from .contact.persist import (carry_slots, compact, contact_keys, inherit, key_width,
-                              match_contacts, patch_contacts, refresh_geometry, slot_rows)
+                              match_contacts, patch_contacts, slot_rows)
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
 from .geometry import as_polygon, as_polygons_and_shapes, first_overlap
 from .integrate import SAFETY_FACTOR, WAKE_FACTOR, Sleep, integrate, mass_scaling, stable_dt
@@ -943,51 +943,51 @@ class Model:
     def _narrow_phase(self, sleep_steps=0):
         """This step's contacts; with sleeping on (sleep_steps > 0), the candidates of two
         blocks that did not move keep last step's rows."""
-        b = self._blocks
+        b, c = self._blocks, self._contacts
         tol = 0.25 * self._skin
         codes, floats, changed_at = self._narrow_out
-        everything = self._relisted
         k = len(self._candidates)
-        if len(codes) != 2 * k:     # the candidates were listed anew
+        # in place: the contacts are the rows of last step's narrow phase, codes
+        in_place = self.REUSE_CONTACTS and not self._relisted and len(codes) == 2 * k
+        if not in_place and len(codes) != 2 * k:      # the candidates were listed anew
             codes = np.empty(2 * k, dtype=np.int64)
             floats = np.zeros((2 * k, 6))
             changed_at = np.empty(k, dtype=np.uint8)
             self._narrow_out = (codes, floats, changed_at)
-            everything = True
+        if in_place and self._row_of is None:          # a loaded checkpoint
+            self._row_of = slot_rows(c.slot, 2 * k)
         _, edge_world, edge_length = self._edge_data()
         changed = narrow_phase(self._candidates, b.vert_start, b.core_world, b.vert_world,
                                edge_world, edge_length, b.convex, b.corner_length, b.radius,
                                b.flags, tol, codes, floats, changed_at, self._quiet, sleep_steps,
-                               everything)
-        if everything or not self.REUSE_CONTACTS or not self._patch(changed, tol):
+                               not in_place, self._row_of if in_place else codes,
+                               c.normal, c.point, c.gap, c.length)
+        if not (in_place and self._patch(changed, tol)):
             self._relist_contacts(tol)
         if len(self._force_c) != self._contacts.n:
             self._force_c = np.zeros((self._contacts.n, 2))
 
     def _patch(self, changed, tol):
-        """Update the contacts in place when few candidates' contacts changed (their rows
-        by the rules of the full path, every other row as it is): False when too many
-        did, for the parallel full path."""
-        c = self._contacts
-        codes, floats, changed_at = self._narrow_out
+        """Update the contacts of the candidates whose contacts changed in place (by the
+        rules of the full path; the others' geometry is new already): False when more
+        than PATCH_FRACTION of them did, for the parallel full path."""
         if changed > PATCH_FRACTION * len(self._candidates):
             return False
-        if self._row_of is None or len(self._row_of) != len(codes):
-            self._row_of = slot_rows(c.slot, len(codes))
         if changed:
-            b, table = self._blocks, self._table()
+            b, c, table = self._blocks, self._contacts, self._table()
+            codes, floats, changed_at = self._narrow_out
+            ids = np.flatnonzero(changed_at)
             n = -c.n
             while n < 0:
                 r = c.room(-n)
                 n = patch_contacts(
-                    changed_at, codes, floats, self._candidates, self._groups, b.joint, b.radius,
-                    tol, self._row_of, c.n, r["a"], r["b"], r["corner"], r["feature"], r["kind"],
-                    r["sub"], r["slot"], r["material"], r["normal"], r["point"], r["gap"],
-                    r["length"], r["un0"], r["us"], r["fn"], r["fs"], r["state"], b.flags,
-                    (table[:, 3] > 0) | (table[:, 4] > 0), self._touch, int(BlockFlag.FRESH),
-                    int(ContactState.OPEN), int(ContactState.BONDED))
+                    ids, changed_at, codes, floats, self._candidates, self._groups, b.joint,
+                    b.radius, tol, self._row_of, c.n, r["a"], r["b"], r["corner"],
+                    r["feature"], r["kind"], r["sub"], r["slot"], r["material"], r["normal"],
+                    r["point"], r["gap"], r["length"], r["un0"], r["us"], r["fn"], r["fs"],
+                    r["state"], b.flags, (table[:, 3] > 0) | (table[:, 4] > 0), self._touch,
+                    int(BlockFlag.FRESH), int(ContactState.OPEN), int(ContactState.BONDED))
             c.keep(n)
-        refresh_geometry(c.slot, floats, c.normal, c.point, c.gap, c.length)
         return True
 
     def _relist_contacts(self, tol):

@@ -179,13 +179,13 @@ def test_patch_contacts_gives_the_rows_of_compact_carry_slots_and_inherit():
         # the patch, on room for the rows it may add
         row_of = slot_rows(old.slot, 2 * k)
         r = old.room(old.n + 2 * k)
-        n = patch_contacts(changed_at, new_codes, new_floats, candidates, groups, joint, radius,
-                           tol, row_of, old.n, r["a"], r["b"], r["corner"], r["feature"],
+        n = patch_contacts(np.flatnonzero(changed_at), changed_at, new_codes, new_floats,
+                           candidates, groups, joint, radius, tol, row_of, old.n, r["a"], r["b"], r["corner"], r["feature"],
                            r["kind"], r["sub"], r["slot"], r["material"], r["normal"],
                            r["point"], r["gap"], r["length"], r["un0"], r["us"], r["fn"],
                            r["fs"], r["state"], flags, bondable, touch, 16, 2, 1)
         old.keep(n)
-        # the unchanged rows' geometry is refreshed by refresh_geometry, not the patch
+        # the unchanged rows' geometry is the narrow phase's to write, not the patch's
         unchanged = changed_at[old.slot // 2] == 0
         mine, full = _by_slot(old), _by_slot(new)
         assert n == new.n

@@ -316,7 +316,7 @@ def corner_candidates(pairs, vert_start, core_world, edge_world, edge_length, co
 @njit(cache=True, parallel=True)
 def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edge_length, convex,
                  corner_length, radius, flags, tol, out_code, out_f, changed_at, quiet,
-                 sleep_steps, everything):
+                 sleep_steps, everything, row_of, normal, point, gap, length):
     """This step's contacts of the candidate corners: gap below `tol` (m), written into
     out_code int64[2k] (2 x feature + kind, the feature a vertex row of b) and out_f
     float64[2k, 6] (normal x, y, point x, y, gap, length), reused from step to step.
@@ -334,7 +334,9 @@ def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edg
     Returns the number of candidates whose codes changed since the last step (which
     contacts there are, on which features), and marks them in changed_at (uint8[k]): 0
     means the contacts are the same rows as last step's (meaningless when `everything`,
-    the rows being new).
+    the rows being new).  Unless `everything`, the contacts of the other candidates get
+    their new geometry in place: rows row_of (persist.slot_rows) of the contact arrays
+    normal, point: float64[c, 2], gap, length: float64[c].
     """
     n = len(candidates)
     cw, ed, el = core_world, edge_world, edge_length
@@ -366,4 +368,11 @@ def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edg
         if out_code[2 * k] != was0 or out_code[2 * k + 1] != was1:
             changed_at[k] = 1
             changed += 1
+        elif not everything:
+            for r in (2 * k, 2 * k + 1):
+                c = row_of[r]
+                if c >= 0:
+                    normal[c, 0], normal[c, 1] = out_f[r, 0], out_f[r, 1]
+                    point[c, 0], point[c, 1] = out_f[r, 2], out_f[r, 3]
+                    gap[c], length[c] = out_f[r, 4], out_f[r, 5]
     return changed

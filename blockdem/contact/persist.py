@@ -140,18 +140,6 @@ _CHUNK = 4096
 
 
 @njit(cache=True, parallel=True)
-def refresh_geometry(slot, floats, normal, point, gap, length):
-    """This step's geometry for contacts that are the same rows of narrow_phase's output
-    as last step's (narrow_phase changed no code), in place: compact and the history
-    search would only copy the rest."""
-    for c in prange(len(slot)):
-        r = slot[c]
-        normal[c, 0], normal[c, 1] = floats[r, 0], floats[r, 1]
-        point[c, 0], point[c, 1] = floats[r, 2], floats[r, 3]
-        gap[c], length[c] = floats[r, 4], floats[r, 5]
-
-
-@njit(cache=True, parallel=True)
 def compact(codes, floats, candidates, joint):
     """The rows of narrow_phase's output that hold a contact, as contact arrays:
     (a, b, corner, feature, kind, sub, slot, material, normal, point, gap, length);
@@ -230,15 +218,15 @@ def slot_rows(slot, n_slots):
 
 
 @njit(cache=True)
-def patch_contacts(changed_at, codes, floats, candidates, groups, joint, radius, tol, row_of,
-                   n, a, b, corner, feature, kind, sub, slot, material, normal, point, gap,
+def patch_contacts(changed, changed_at, codes, floats, candidates, groups, joint, radius, tol,
+                   row_of, n, a, b, corner, feature, kind, sub, slot, material, normal, point, gap,
                    length, un0, us, fn, fs, state, flags, bondable, touch, fresh_flag,
                    open_flag, bonded_flag):
-    """Contacts of the candidates whose codes changed (changed_at: uint8[k]) updated in
-    place, with the histories carry_slots and inherit would give them; every other row
-    stays where it is.  Returns the new number of contacts, or minus the rows needed
-    when the arrays (capacity >= n, contact arrays as in state.Contacts) are too short,
-    having changed nothing.
+    """Contacts of the candidates whose codes changed (changed: int64[m] their numbers,
+    changed_at: uint8[k] 1 for them) updated in place, with the histories carry_slots
+    and inherit would give them; every other row stays where it is.  Returns the new
+    number of contacts, or minus the rows needed when the arrays (capacity >= n,
+    contact arrays as in state.Contacts) are too short, having changed nothing.
 
     The rows of the changed candidates are freed; their new contacts take the freed
     rows in order, then rows after the last; freed rows left over are filled with the
@@ -247,26 +235,24 @@ def patch_contacts(changed_at, codes, floats, candidates, groups, joint, radius,
     # the changed candidates' new contacts (slot order) and old rows
     count_new = 0
     count_old = 0
-    for q in range(len(changed_at)):
-        if changed_at[q]:
-            for r in (2 * q, 2 * q + 1):
-                count_new += codes[r] >= 0
-                count_old += row_of[r] >= 0
+    for q in changed:
+        for r in (2 * q, 2 * q + 1):
+            count_new += codes[r] >= 0
+            count_old += row_of[r] >= 0
     n_after = n - count_old + count_new
     if n_after > len(a):
         return -n_after
     new_slot = np.empty(count_new, dtype=np.int64)
     old_row = np.empty(count_old, dtype=np.int64)
     i = j = 0
-    for q in range(len(changed_at)):
-        if changed_at[q]:
-            for r in (2 * q, 2 * q + 1):
-                if codes[r] >= 0:
-                    new_slot[i] = r
-                    i += 1
-                if row_of[r] >= 0:
-                    old_row[j] = row_of[r]
-                    j += 1
+    for q in changed:
+        for r in (2 * q, 2 * q + 1):
+            if codes[r] >= 0:
+                new_slot[i] = r
+                i += 1
+            if row_of[r] >= 0:
+                old_row[j] = row_of[r]
+                j += 1
     # sources, rule by rule as carry_slots (the unchanged rows claim their own by rule 0)
     source = np.full(count_new, -1, dtype=np.int64)
     claimed = np.zeros(n, dtype=np.bool_)
