@@ -360,7 +360,7 @@ def save_model(model, path):
     arrays["_broad_stale"] = np.bool_(model._broad_stale)
     arrays["_relisted"] = np.bool_(model._relisted)
     # last step's narrow phase: the next one tells from it which contacts changed
-    arrays["_narrow_out.codes"], arrays["_narrow_out.floats"], _ = model._narrow_out
+    arrays["_narrow_out.codes"], arrays["_narrow_out.floats"], _, _ = model._narrow_out
     for joint in model.joints:
         meta["joints"].append({f.name: getattr(joint, f.name) for f in dc_fields(joint)})
     meta["insitu"] = model._insitu is not None
@@ -503,6 +503,7 @@ def _build_model(data, meta):
     if "_narrow_out.codes" in data:
         codes = data["_narrow_out.codes"]
         model._narrow_out = (codes, data["_narrow_out.floats"],
+                             np.zeros(len(codes) // 2, dtype=np.int64),
                              np.zeros(len(codes) // 2, dtype=np.uint8))
     if meta["insitu"]:
         model._insitu = (data["insitu.stress"], data["insitu.gradient"],

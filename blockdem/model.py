@@ -196,8 +196,10 @@ class Model:
         self._candidates = np.zeros((0, 3), dtype=np.int64)   # corner a, block b, corner
         self._groups = np.zeros((0, 2), dtype=np.int64)       # candidate range of each pair
         self._relisted = True       # candidates listed anew since the last narrow phase
-        # narrow phase output (codes, floats, changed_at), reused; contact row of each row
-        self._narrow_out = (np.empty(0, dtype=np.int64), np.empty((0, 6)), np.empty(0, np.uint8))
+        # narrow phase output (codes, floats, nearest features, changed_at), reused; and the
+        # contact of each of its rows
+        self._narrow_out = (np.empty(0, dtype=np.int64), np.empty((0, 6)),
+                            np.empty(0, dtype=np.int64), np.empty(0, dtype=np.uint8))
         self._row_of = None
         self._broad_pos = np.zeros((0, 2))
         self._broad_angle = np.zeros(0)
@@ -945,23 +947,25 @@ class Model:
         blocks that did not move keep last step's rows."""
         b, c = self._blocks, self._contacts
         tol = 0.25 * self._skin
-        codes, floats, changed_at = self._narrow_out
+        codes, floats, near, changed_at = self._narrow_out
         k = len(self._candidates)
         # in place: the contacts are the rows of last step's narrow phase, codes
         in_place = self.REUSE_CONTACTS and not self._relisted and len(codes) == 2 * k
         if not in_place and len(codes) != 2 * k:      # the candidates were listed anew
             codes = np.empty(2 * k, dtype=np.int64)
             floats = np.zeros((2 * k, 6))
+            near = np.empty(k, dtype=np.int64)
             changed_at = np.empty(k, dtype=np.uint8)
-            self._narrow_out = (codes, floats, changed_at)
+            self._narrow_out = (codes, floats, near, changed_at)
         if in_place and self._row_of is None:          # a loaded checkpoint
             self._row_of = slot_rows(c.slot, 2 * k)
         _, edge_world, edge_length = self._edge_data()
-        changed = narrow_phase(self._candidates, b.vert_start, b.core_world, b.vert_world,
-                               edge_world, edge_length, b.convex, b.corner_length, b.radius,
-                               b.flags, tol, codes, floats, changed_at, self._quiet, sleep_steps,
-                               not in_place, self._row_of if in_place else codes,
-                               c.normal, c.point, c.gap, c.length)
+        changed = narrow_phase(self._candidates, self._groups, b.vert_start, b.core_world,
+                               b.vert_world, edge_world, edge_length, b.convex, b.corner_length,
+                               b.radius, b.flags, tol, codes, floats, near, changed_at,
+                               self._quiet, sleep_steps, not in_place,
+                               self._row_of if in_place else codes, c.normal, c.point, c.gap,
+                               c.length)
         if not (in_place and self._patch(changed, tol)):
             self._relist_contacts(tol)
         if len(self._force_c) != self._contacts.n:
@@ -975,7 +979,7 @@ class Model:
             return False
         if changed:
             b, c, table = self._blocks, self._contacts, self._table()
-            codes, floats, changed_at = self._narrow_out
+            codes, floats, _, changed_at = self._narrow_out
             ids = np.flatnonzero(changed_at)
             n = -c.n
             while n < 0:
@@ -994,7 +998,7 @@ class Model:
         """All contacts anew from the narrow phase's rows, each continuing the history of
         the contact it was last step."""
         b, old = self._blocks, self._contacts
-        codes, floats, _ = self._narrow_out
+        codes, floats, _, _ = self._narrow_out
         new = Contacts()
         (new.a, new.b, new.corner, new.feature, new.kind, new.sub, new.slot, new.material,
          new.normal, new.point, new.gap, new.length) = compact(codes, floats, self._candidates,

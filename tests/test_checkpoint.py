@@ -75,7 +75,7 @@ def assert_same_state(a, b):
                 np.testing.assert_array_equal(x[key].step, y[key].step)
                 np.testing.assert_array_equal(x[key].time, y[key].time)
                 np.testing.assert_array_equal(x[key].value, y[key].value)
-        elif name == "_narrow_out":      # codes and floats; changed_at is scratch
+        elif name == "_narrow_out":      # codes and floats; the rest is scratch
             for u, v in zip(x[:2], y[:2]):
                 assert u.dtype == v.dtype and np.array_equal(u, v), name
         elif name in ("_insitu", "_relax"):

@@ -82,7 +82,7 @@ def test_contacts_patched_in_place_are_those_of_a_full_relisting(monkeypatch):
         before = self._contacts.n
         real(self, sleep_steps)
         real(twin, sleep_steps)
-        changed = int(self._narrow_out[2].sum())
+        changed = int(self._narrow_out[3].sum())
         if 0 < changed and not self._relisted and twin._contacts is not self._contacts:
             seen["patched"] += 1
             seen["fewer"] += self._contacts.n < before

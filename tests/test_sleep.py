@@ -152,7 +152,7 @@ def test_damped_cycling_puts_a_settled_wall_to_sleep_without_moving_it():
 def test_sleeping_blocks_skip_their_narrow_phase():
     """Once all sleep, the narrow phase rows are not rewritten (the speed-up)."""
     model = settled_stack()
-    codes, floats, _ = model._narrow_out
+    codes, floats, _, _ = model._narrow_out
     codes[:] = -7                                    # rows a skip would leave alone
     model._narrow_phase(model._sleep_rule().steps)
     assert (codes == -7).all()

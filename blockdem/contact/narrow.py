@@ -161,7 +161,19 @@ def _nearest(cx, cy, sb, eb, b_disc, cw, ed, el):
 
 
 @njit(cache=True, inline='always')
-def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw, ed, el):
+def _nearest_back(k, sa, ea, a_disc, cw, ed, el, candidates, near, g0, g1):
+    """_nearest of corner k of b on a's outline (vertices sa:ea): that of the pair's own
+    candidate of corner k (candidates g0:g1, nearest features in `near`) when it has
+    one, else computed."""
+    for q in range(g0, g1):
+        if candidates[q, 2] == k:
+            return near[q] % 2, near[q] // 2
+    return _nearest(cw[k, 0], cw[k, 1], sa, ea, a_disc, cw, ed, el)
+
+
+@njit(cache=True, inline='always')
+def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw, ed, el, candidates,
+             near, g0, g1):
     """Whether corner i (centre c) against b's edge is the same touch as a corner of that
     edge against an edge of a at i: nearly parallel edges crossed by less than the
     rounding, where each corner projects inside the other's edge."""
@@ -170,7 +182,8 @@ def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw, ed, el)
             continue
         if np.sqrt((cw[k, 0] - cx) ** 2 + (cw[k, 1] - cy) ** 2) > reach:
             continue
-        back_kind, back_feature = _nearest(cw[k, 0], cw[k, 1], sa, ea, a_disc, cw, ed, el)
+        back_kind, back_feature = _nearest_back(k, sa, ea, a_disc, cw, ed, el, candidates, near,
+                                                g0, g1)
         if back_kind == _CE and (back_feature == i or _next(back_feature, sa, ea) == i):
             return True
     return False
@@ -203,9 +216,11 @@ def _separation(cx, cy, radii, kind, feature, sb, eb, b_disc, convex, cw, ed):
 
 @njit(cache=True, inline='always')
 def _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
-           corner_length, radius, flags, tol, slot, out_code, out_f):
+           corner_length, radius, flags, tol, slot, out_code, out_f, candidates, near, g0, g1):
     """Write the contact of corner i of ia against `feature` of ib if it is within `tol`
-    and this side reports it, into row `slot` (code 2 x feature + kind, floats)."""
+    and this side reports it, into row `slot` (code 2 x feature + kind, floats).  The
+    pair's candidates g0:g1 and their nearest features `near` answer the questions
+    asked of b's corners."""
     sa, ea = vert_start[ia], vert_start[ia + 1]
     sb, eb = vert_start[ib], vert_start[ib + 1]
     a_disc = (flags[ia] & _DISC) != 0
@@ -215,14 +230,15 @@ def _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
     gap, nx, ny = _separation(cx, cy, ra + rb, kind, feature, sb, eb, b_disc, convex, cw, ed)
     if gap > tol:
         return slot
-    if kind == _CE and _crossed(i, feature, cx, cy, ra + rb + tol, sa, ea, sb, eb, a_disc,
-                                convex, cw, ed, el) and ia > ib:
+    if kind == _CE and ia > ib and _crossed(i, feature, cx, cy, ra + rb + tol, sa, ea, sb, eb,
+                                            a_disc, convex, cw, ed, el, candidates, near, g0,
+                                            g1):
         return slot                            # the same touch, reported by the lower id
     if kind == _CC and convex[feature]:
         # b's corner sees this touch too: ask it the very same question, so that the
         # two sides agree (round-off cannot make both skip it or both keep it)
-        back_kind, back_feature = _nearest(cw[feature, 0], cw[feature, 1], sa, ea, a_disc, cw,
-                                           ed, el)
+        back_kind, back_feature = _nearest_back(feature, sa, ea, a_disc, cw, ed, el, candidates,
+                                                near, g0, g1)
         if back_kind == _CE:
             return slot                        # b reports it, corner against a's edge
         if back_feature == i and ia > ib:
@@ -314,18 +330,19 @@ def corner_candidates(pairs, vert_start, core_world, edge_world, edge_length, co
 
 
 @njit(cache=True, parallel=True)
-def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edge_length, convex,
-                 corner_length, radius, flags, tol, out_code, out_f, changed_at, quiet,
-                 sleep_steps, everything, row_of, normal, point, gap, length):
+def narrow_phase(candidates, groups, vert_start, core_world, vert_world, edge_world, edge_length,
+                 convex, corner_length, radius, flags, tol, out_code, out_f, near, changed_at,
+                 quiet, sleep_steps, everything, row_of, normal, point, gap, length):
     """This step's contacts of the candidate corners: gap below `tol` (m), written into
     out_code int64[2k] (2 x feature + kind, the feature a vertex row of b) and out_f
     float64[2k, 6] (normal x, y, point x, y, gap, length), reused from step to step.
     The blocks and the corner are the candidate's, the sub-contact the row's parity.
 
-    candidates: int64[k, 3] (a, b, corner) from corner_candidates; edge_world,
-    edge_length from place_vertices and edge_frames.  Candidate k writes
-    rows 2k (its contact) and 2k + 1 (a second edge of a reflex corner of b); a row
-    without a contact has code -1.
+    candidates: int64[k, 3] (a, b, corner), groups: int64[k, 2] from corner_candidates;
+    edge_world, edge_length from place_vertices and edge_frames; near: int64[k] room for
+    each candidate's nearest feature (2 x feature + kind).  Candidate k writes rows 2k
+    (its contact) and 2k + 1 (a second edge of a reflex corner of b); a row without a
+    contact has code -1.
 
     Unless `everything`, a candidate whose two blocks did not move in the last step
     (quiet >= sleep_steps > 0: asleep, or fixed and still) keeps its rows of the last
@@ -342,37 +359,52 @@ def narrow_phase(candidates, vert_start, core_world, vert_world, edge_world, edg
     cw, ed, el = core_world, edge_world, edge_length
     skip_still = sleep_steps > 0 and not everything
     changed = 0
-    for k in prange(n):
-        ia, ib, i = candidates[k, 0], candidates[k, 1], candidates[k, 2]
-        changed_at[k] = 0
-        if skip_still and quiet[ia] >= sleep_steps and quiet[ib] >= sleep_steps:
+    # a pair at a time (at its first candidate), so that the question the back-query
+    # asks of b's corner is answered from that corner's own candidate
+    for g0 in prange(n):
+        if groups[g0, 0] != g0:
             continue
-        was0, was1 = out_code[2 * k], out_code[2 * k + 1]
-        out_code[2 * k] = -1
-        out_code[2 * k + 1] = -1
-        sb, eb = vert_start[ib], vert_start[ib + 1]
-        cx, cy = cw[i, 0], cw[i, 1]
-        kind, feature = _nearest(cx, cy, sb, eb, (flags[ib] & _DISC) != 0, cw, ed, el)
-        _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
-               corner_length, radius, flags, tol, 2 * k, out_code, out_f)
-        # a corner nested in a reflex corner of b also touches that corner's other edge
-        if kind == _CE:
-            for second in (_prev(feature, sb, eb), _next(feature, sb, eb)):
-                reflex = feature if second != _next(feature, sb, eb) else second
-                if convex[reflex] or second == feature:
-                    continue
-                if _interior(_param(cx, cy, second, cw, ed, el)):
-                    _touch(ia, ib, i, _CE, second, vert_start, cw, vert_world, ed, el,
-                           convex, corner_length, radius, flags, tol, 2 * k + 1, out_code,
-                           out_f)
-        if out_code[2 * k] != was0 or out_code[2 * k + 1] != was1:
-            changed_at[k] = 1
-            changed += 1
-        elif not everything:
-            for r in (2 * k, 2 * k + 1):
-                c = row_of[r]
-                if c >= 0:
-                    normal[c, 0], normal[c, 1] = out_f[r, 0], out_f[r, 1]
-                    point[c, 0], point[c, 1] = out_f[r, 2], out_f[r, 3]
-                    gap[c], length[c] = out_f[r, 4], out_f[r, 5]
+        g1 = groups[g0, 1]
+        ia, ib = candidates[g0, 0], candidates[g0, 1]
+        if skip_still and quiet[ia] >= sleep_steps and quiet[ib] >= sleep_steps:
+            for k in range(g0, g1):
+                changed_at[k] = 0
+            continue
+        for k in range(g0, g1):
+            ia, ib, i = candidates[k, 0], candidates[k, 1], candidates[k, 2]
+            kind, feature = _nearest(cw[i, 0], cw[i, 1], vert_start[ib], vert_start[ib + 1],
+                                     (flags[ib] & _DISC) != 0, cw, ed, el)
+            near[k] = 2 * feature + kind
+        for k in range(g0, g1):
+            ia, ib, i = candidates[k, 0], candidates[k, 1], candidates[k, 2]
+            changed_at[k] = 0
+            was0, was1 = out_code[2 * k], out_code[2 * k + 1]
+            out_code[2 * k] = -1
+            out_code[2 * k + 1] = -1
+            sb, eb = vert_start[ib], vert_start[ib + 1]
+            cx, cy = cw[i, 0], cw[i, 1]
+            kind, feature = near[k] % 2, near[k] // 2
+            _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
+                   corner_length, radius, flags, tol, 2 * k, out_code, out_f, candidates, near,
+                   g0, g1)
+            # a corner nested in a reflex corner of b also touches that corner's other edge
+            if kind == _CE:
+                for second in (_prev(feature, sb, eb), _next(feature, sb, eb)):
+                    reflex = feature if second != _next(feature, sb, eb) else second
+                    if convex[reflex] or second == feature:
+                        continue
+                    if _interior(_param(cx, cy, second, cw, ed, el)):
+                        _touch(ia, ib, i, _CE, second, vert_start, cw, vert_world, ed, el,
+                               convex, corner_length, radius, flags, tol, 2 * k + 1, out_code,
+                               out_f, candidates, near, g0, g1)
+            if out_code[2 * k] != was0 or out_code[2 * k + 1] != was1:
+                changed_at[k] = 1
+                changed += 1
+            elif not everything:
+                for r in (2 * k, 2 * k + 1):
+                    c = row_of[r]
+                    if c >= 0:
+                        normal[c, 0], normal[c, 1] = out_f[r, 0], out_f[r, 1]
+                        point[c, 0], point[c, 1] = out_f[r, 2], out_f[r, 3]
+                        gap[c], length[c] = out_f[r, 4], out_f[r, 5]
     return changed
