@@ -5,6 +5,7 @@ stuck at 4e-2 after 30,000 steps): the in situ preload of one edge's contact jum
 the other edge every few steps."""
 
 import numpy as np
+import pytest
 
 from blockdem.contact.persist import (carry_slots, compact, contact_keys, inherit, key_width,
                                       match_contacts, patch_contacts, slot_rows)
@@ -62,15 +63,19 @@ def _by_slot(contacts):
     return {name: getattr(contacts, name)[order] for name in contacts.names()}
 
 
-def test_contacts_patched_in_place_are_those_of_a_full_relisting(monkeypatch):
+@pytest.mark.parametrize("fraction", [0.25, 0.0])
+def test_contacts_patched_in_place_are_those_of_a_full_relisting(monkeypatch, fraction):
     """Each step, the contacts the narrow phase keeps or patches in place (only the
     candidates whose contacts changed are redone) are, row for row by slot, bit for bit
     those that compacting and matching all of them anew gives: same blocks, corners,
-    features, geometry and histories."""
+    features, geometry and histories.  With PATCH_FRACTION 0, every step with a change
+    compacts anew after the narrow phase refreshed the unchanged rows in place."""
     import copy
 
+    from blockdem import model as model_module
     from blockdem.model import Model
 
+    monkeypatch.setattr(model_module, "PATCH_FRACTION", fraction)
     model = _sliding_scene(monkeypatch, True)
     model.cycle(1)
     real = Model._narrow_phase
@@ -96,7 +101,7 @@ def test_contacts_patched_in_place_are_those_of_a_full_relisting(monkeypatch):
 
     monkeypatch.setattr(Model, "_narrow_phase", checked)
     model.cycle(STEPS)
-    # contacts were patched, and their number both fell and grew
+    # contacts changed, and their number both fell and grew
     assert seen["patched"] > 20 and seen["fewer"] > 0 and seen["more"] > 0, seen
 
 
