@@ -19,7 +19,7 @@ from .boundary import contact_forces, side_edges, stress_at, traction_loads
 from .contact.broad import broad_phase, max_travel, update_bbox
 from .contact.narrow import corner_candidates, edge_frames, narrow_phase, place_vertices
 from .contact.persist import (carry_slots, compact, contact_keys, inherit, key_width,
-                              match_contacts, patch_contacts, slot_rows)
+                              match_contacts, patch_contacts, put_geometry, slot_rows)
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
 from .geometry import as_polygon, as_polygons_and_shapes, first_overlap
 from .integrate import SAFETY_FACTOR, WAKE_FACTOR, Sleep, integrate, mass_scaling, stable_dt
@@ -967,6 +967,8 @@ class Model:
                                self._row_of if in_place else codes, c.normal, c.point, c.gap,
                                c.length)
         if not (in_place and self._patch(changed, tol)):
+            if in_place:        # the unchanged contacts' new geometry is in their rows
+                put_geometry(c.slot, c.normal, c.point, c.gap, c.length, changed_at, floats)
             self._relist_contacts(tol)
         if len(self._force_c) != self._contacts.n:
             self._force_c = np.zeros((self._contacts.n, 2))

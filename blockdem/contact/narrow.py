@@ -28,6 +28,7 @@ END_TOLERANCE = 1e-9
 # share fades linearly to zero at this angle, so the stiffness stays continuous.
 PARALLEL_DEGREES = 10.0
 _COS_PARALLEL = np.cos(np.radians(PARALLEL_DEGREES))
+_NONE = (-1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)       # what _touch returns for no contact
 # The helpers below are inlined by numba itself (inline='always'): a call left to LLVM
 # passes each array with an atomic reference count, which made the narrow phase 1.8x
 # slower on one thread and kept two threads from scaling.
@@ -216,11 +217,11 @@ def _separation(cx, cy, radii, kind, feature, sb, eb, b_disc, convex, cw, ed):
 
 @njit(cache=True, inline='always')
 def _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
-           corner_length, radius, flags, tol, slot, out_code, out_f, candidates, near, g0, g1):
-    """Write the contact of corner i of ia against `feature` of ib if it is within `tol`
-    and this side reports it, into row `slot` (code 2 x feature + kind, floats).  The
-    pair's candidates g0:g1 and their nearest features `near` answer the questions
-    asked of b's corners."""
+           corner_length, radius, flags, tol, candidates, near, g0, g1):
+    """The contact of corner i of ia against `feature` of ib if it is within `tol` and
+    this side reports it: (code 2 x feature + kind, normal x, y, point x, y, gap,
+    length), code -1 if none.  The pair's candidates g0:g1 and their nearest features
+    `near` answer the questions asked of b's corners."""
     sa, ea = vert_start[ia], vert_start[ia + 1]
     sb, eb = vert_start[ib], vert_start[ib + 1]
     a_disc = (flags[ia] & _DISC) != 0
@@ -229,20 +230,20 @@ def _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
     cx, cy = cw[i, 0], cw[i, 1]
     gap, nx, ny = _separation(cx, cy, ra + rb, kind, feature, sb, eb, b_disc, convex, cw, ed)
     if gap > tol:
-        return slot
+        return _NONE
     if kind == _CE and ia > ib and _crossed(i, feature, cx, cy, ra + rb + tol, sa, ea, sb, eb,
                                             a_disc, convex, cw, ed, el, candidates, near, g0,
                                             g1):
-        return slot                            # the same touch, reported by the lower id
+        return _NONE                           # the same touch, reported by the lower id
     if kind == _CC and convex[feature]:
         # b's corner sees this touch too: ask it the very same question, so that the
         # two sides agree (round-off cannot make both skip it or both keep it)
         back_kind, back_feature = _nearest_back(feature, sa, ea, a_disc, cw, ed, el, candidates,
                                                 near, g0, g1)
         if back_kind == _CE:
-            return slot                        # b reports it, corner against a's edge
+            return _NONE                       # b reports it, corner against a's edge
         if back_feature == i and ia > ib:
-            return slot                        # mutual corner-corner: the lower id keeps it
+            return _NONE                       # mutual corner-corner: the lower id keeps it
     # contact length: half the overlap of each edge at this corner with b's edge(s)
     length = 0.0
     if not (a_disc or b_disc):
@@ -261,20 +262,13 @@ def _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
         length = corner_length[i]
     else:
         length = min(corner_length[i], corner_length[sb])
-    out_code[slot] = 2 * feature + kind
-    out_f[slot, 0] = nx
-    out_f[slot, 1] = ny
     # the point lies midway across the gap, at the corner's sharp vertex along the
     # surface: the two ends of a shared edge then sit at the edge's true ends, so a
     # uniform traction gives no spurious moment whatever the rounding of each block
     px = cx - nx * (ra + 0.5 * gap)
     py = cy - ny * (ra + 0.5 * gap)
     along = (vert_world[i, 0] - px) * -ny + (vert_world[i, 1] - py) * nx
-    out_f[slot, 2] = px - ny * along
-    out_f[slot, 3] = py + nx * along
-    out_f[slot, 4] = gap
-    out_f[slot, 5] = length
-    return slot + 1
+    return 2 * feature + kind, nx, ny, px - ny * along, py + nx * along, gap, length
 
 
 @njit(cache=True)
@@ -329,6 +323,22 @@ def corner_candidates(pairs, vert_start, core_world, edge_world, edge_length, co
     return out, groups
 
 
+@njit(cache=True, inline='always')
+def _put(touch, c, normal, point, gap, length):
+    """The geometry of a touch into contact row c (none when c < 0)."""
+    if c >= 0:
+        normal[c, 0], normal[c, 1] = touch[1], touch[2]
+        point[c, 0], point[c, 1] = touch[3], touch[4]
+        gap[c], length[c] = touch[5], touch[6]
+
+
+@njit(cache=True, inline='always')
+def _put_row(touch, r, out_f):
+    """The geometry of a touch into row r of narrow_phase's output."""
+    out_f[r, 0], out_f[r, 1], out_f[r, 2] = touch[1], touch[2], touch[3]
+    out_f[r, 3], out_f[r, 4], out_f[r, 5] = touch[4], touch[5], touch[6]
+
+
 @njit(cache=True, parallel=True)
 def narrow_phase(candidates, groups, vert_start, core_world, vert_world, edge_world, edge_length,
                  convex, corner_length, radius, flags, tol, out_code, out_f, near, changed_at,
@@ -351,9 +361,10 @@ def narrow_phase(candidates, groups, vert_start, core_world, vert_world, edge_wo
     Returns the number of candidates whose codes changed since the last step (which
     contacts there are, on which features), and marks them in changed_at (uint8[k]): 0
     means the contacts are the same rows as last step's (meaningless when `everything`,
-    the rows being new).  Unless `everything`, the contacts of the other candidates get
-    their new geometry in place: rows row_of (persist.slot_rows) of the contact arrays
-    normal, point: float64[c, 2], gap, length: float64[c].
+    the rows being new).  Unless `everything`, the other candidates' contacts take their
+    new geometry in their own rows, row_of (persist.slot_rows) of the contact arrays
+    normal, point: float64[c, 2], gap, length: float64[c], and out_f is written only
+    for the changed candidates (persist.put_geometry brings the rest up to date).
     """
     n = len(candidates)
     cw, ed, el = core_world, edge_world, edge_length
@@ -377,34 +388,33 @@ def narrow_phase(candidates, groups, vert_start, core_world, vert_world, edge_wo
             near[k] = 2 * feature + kind
         for k in range(g0, g1):
             ia, ib, i = candidates[k, 0], candidates[k, 1], candidates[k, 2]
-            changed_at[k] = 0
-            was0, was1 = out_code[2 * k], out_code[2 * k + 1]
-            out_code[2 * k] = -1
-            out_code[2 * k + 1] = -1
             sb, eb = vert_start[ib], vert_start[ib + 1]
             cx, cy = cw[i, 0], cw[i, 1]
             kind, feature = near[k] % 2, near[k] // 2
-            _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
-                   corner_length, radius, flags, tol, 2 * k, out_code, out_f, candidates, near,
-                   g0, g1)
+            first = _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
+                           corner_length, radius, flags, tol, candidates, near, g0, g1)
             # a corner nested in a reflex corner of b also touches that corner's other edge
+            second = _NONE
             if kind == _CE:
-                for second in (_prev(feature, sb, eb), _next(feature, sb, eb)):
-                    reflex = feature if second != _next(feature, sb, eb) else second
-                    if convex[reflex] or second == feature:
+                for edge in (_prev(feature, sb, eb), _next(feature, sb, eb)):
+                    reflex = feature if edge != _next(feature, sb, eb) else edge
+                    if convex[reflex] or edge == feature:
                         continue
-                    if _interior(_param(cx, cy, second, cw, ed, el)):
-                        _touch(ia, ib, i, _CE, second, vert_start, cw, vert_world, ed, el,
-                               convex, corner_length, radius, flags, tol, 2 * k + 1, out_code,
-                               out_f, candidates, near, g0, g1)
-            if out_code[2 * k] != was0 or out_code[2 * k + 1] != was1:
-                changed_at[k] = 1
-                changed += 1
-            elif not everything:
-                for r in (2 * k, 2 * k + 1):
-                    c = row_of[r]
-                    if c >= 0:
-                        normal[c, 0], normal[c, 1] = out_f[r, 0], out_f[r, 1]
-                        point[c, 0], point[c, 1] = out_f[r, 2], out_f[r, 3]
-                        gap[c], length[c] = out_f[r, 4], out_f[r, 5]
+                    if _interior(_param(cx, cy, edge, cw, ed, el)):
+                        touch = _touch(ia, ib, i, _CE, edge, vert_start, cw, vert_world, ed, el,
+                                       convex, corner_length, radius, flags, tol, candidates,
+                                       near, g0, g1)
+                        if touch[0] >= 0:
+                            second = touch
+            same = first[0] == out_code[2 * k] and second[0] == out_code[2 * k + 1]
+            changed_at[k] = not same
+            changed += not same
+            # unchanged contacts take their new geometry in their own rows; the rows of
+            # narrow_phase's output are written only for the others
+            for r, touch in ((2 * k, first), (2 * k + 1, second)):
+                if same and not everything:
+                    _put(touch, row_of[r], normal, point, gap, length)
+                else:
+                    out_code[r] = touch[0]
+                    _put_row(touch, r, out_f)
     return changed

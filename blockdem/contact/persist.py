@@ -140,6 +140,20 @@ _CHUNK = 4096
 
 
 @njit(cache=True, parallel=True)
+def put_geometry(slot, normal, point, gap, length, changed_at, floats):
+    """The geometry of the contacts of unchanged candidates (changed_at[k] = 0) back
+    into their rows of narrow_phase's output, which then holds it only for the changed
+    ones when the others' went straight to their contacts."""
+    for c in prange(len(slot)):
+        r = slot[c]
+        if changed_at[r // 2]:
+            continue
+        floats[r, 0], floats[r, 1] = normal[c, 0], normal[c, 1]
+        floats[r, 2], floats[r, 3] = point[c, 0], point[c, 1]
+        floats[r, 4], floats[r, 5] = gap[c], length[c]
+
+
+@njit(cache=True, parallel=True)
 def compact(codes, floats, candidates, joint):
     """The rows of narrow_phase's output that hold a contact, as contact arrays:
     (a, b, corner, feature, kind, sub, slot, material, normal, point, gap, length);
