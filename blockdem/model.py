@@ -812,7 +812,8 @@ class Model:
         b = self._blocks
         if self._good is not None and not (np.isfinite(b.pos).all() and np.isfinite(b.vel).all()):
             return
-        self._good = (b.snapshot(), self._contacts.snapshot(), self.time, self.step,
+        old = (None, None) if self._good is None else self._good
+        self._good = (b.snapshot(old[0]), self._contacts.snapshot(old[1]), self.time, self.step,
                       self._ledger.copy())
 
     def _cycle(self, dt, alpha, inv_mass=None, inv_inertia=None):
@@ -1051,6 +1052,7 @@ class Model:
         self._broad_stale = True
         self._quiet = np.zeros(self._blocks.n, dtype=np.int64)
         self._edges = None
+        self._place_vertices()
         raise InstabilityError(
             f"run went unstable at step {step}: {why}; blocks {bad.tolist()} (fastest "
             f"{np.max(speed):.3g} m/s){deep}.  Likely cause: a time step ({dt:.3g} s) too "

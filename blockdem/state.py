@@ -118,13 +118,23 @@ class Blocks:
         self.n += k
         return np.arange(self.n - k, self.n)
 
-    def snapshot(self):
-        """Copies of every array, for rolling back to a good state."""
-        return {name: getattr(self, name).copy() for name in self.names()}
+    # The blocks' shapes: replaced whole by append, never changed in place, so a
+    # snapshot keeps them by reference; the world vertices follow from pos and angle.
+    SHAPES = ("vert_start", "vert_local", "core_local", "corner_length", "convex")
+
+    def snapshot(self, into=None):
+        """The state to roll back to: copies of the arrays a step changes, written into
+        those of an earlier snapshot `into` where they fit (a renewal then allocates
+        nothing), and the shapes by reference.  After `restore`, place the world
+        vertices anew (narrow.place_vertices)."""
+        return _snapshot(self, self.ARRAYS2 + self.PER_BLOCK, into, self.SHAPES)
 
     def restore(self, snap):
         for name, value in snap.items():
-            setattr(self, name, value.copy())
+            setattr(self, name, value if name in self.SHAPES else value.copy())
+        if len(self.vert_world) != len(self.vert_local):
+            self.vert_world = self.vert_local.copy()
+            self.core_world = self.core_local.copy()
         self.n = len(self.mass)
 
     def names(self):
@@ -192,8 +202,10 @@ class Contacts:
             setattr(self, name, views[name])
         self.n = n
 
-    def snapshot(self):
-        return {name: getattr(self, name).copy() for name in self.names()}
+    def snapshot(self, into=None):
+        """Copies of every array, written into those of an earlier snapshot `into`
+        where they fit."""
+        return _snapshot(self, self.names(), into)
 
     def restore(self, snap):
         for name, value in snap.items():
@@ -205,6 +217,23 @@ class Contacts:
         for name in self.names():
             setattr(self, name, getattr(self, name)[mask])
         self.n = len(self.a)
+
+
+def _snapshot(state, names, into, shared=()):
+    """{name: copy} of the arrays `names` of `state` (into the arrays of the snapshot
+    `into` that have the same shape and dtype), plus {name: array} for `shared`."""
+    snap = {}
+    for name in names:
+        now = getattr(state, name)
+        old = None if into is None else into.get(name)
+        if old is not None and old.shape == now.shape and old.dtype == now.dtype:
+            np.copyto(old, now)
+            snap[name] = old
+        else:
+            snap[name] = now.copy()
+    for name in shared:
+        snap[name] = getattr(state, name)
+    return snap
 
 
 # corner rounding of a block when the model gives none: this fraction of sqrt(its area)
