@@ -19,6 +19,11 @@ def _stack():
 
 def _good_state(model):
     assert np.isfinite(model.position).all() and np.isfinite(model.velocity).all()
+    # the world vertices were placed anew where the rolled-back blocks are
+    from shapely.geometry import Polygon
+    for i in range(model.n_blocks):
+        centroid = Polygon(model.vertices(i)).centroid
+        assert np.allclose((centroid.x, centroid.y), model.position[i], atol=1e-9)
     model.cycle(10)                      # it can go on
     assert np.isfinite(model.position).all()
 
