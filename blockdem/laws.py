@@ -51,15 +51,14 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
     corner really overlaps, and edge contact lengths that change while sliding keep
     stress = force / length.
     """
-    deepest = 0.0
-    for c in range(len(a)):
-        deepest = max(deepest, -gap[c] / (radius[a[c]] + radius[b[c]]))
     friction = 0.0      # reductions over the parallel loop, added to the ledger after it
     bonds = 0.0
     dashpots = 0.0
+    deepest = 0.0
     for c in prange(len(a)):
         ia = a[c]
         ib = b[c]
+        deepest = max(deepest, -gap[c] / (radius[ia] + radius[ib]))
         nx = normal[c, 0]
         ny = normal[c, 1]
         tx = -ny
