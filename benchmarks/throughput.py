@@ -12,7 +12,10 @@ own and the time of its first step (loading numba's cached machine code) is that
 fresh process.  There it times the set-up (cut, add_blocks), the first step, then after
 a warm-up about --budget seconds of steps on 1 thread and on 2 threads, in three equal
 windows of which the fastest gives the figures (all are kept), with the split of a step
-by stage of the cycle (Model.stage_times, over all windows).
+by stage of the cycle (Model.stage_times, over all windows).  The scaling figure (cost
+per block-step at the largest size over the smallest, 1 thread) comes from one more
+process per scene that builds both sizes and steps them in alternate windows, so that
+a machine whose neighbours come and go over the minutes of the run treats both alike.
 
     python benchmarks/throughput.py                  # 1k, 4k, 16k, 64k blocks
     python benchmarks/throughput.py --quick          # 1k only: a smoke test
@@ -46,6 +49,8 @@ MIN_STEPS, MAX_STEPS = 12, 5000
 # figure (as timeit takes the best of its repeats): on a shared machine the slow ones
 # measure the neighbours.  All windows are kept in the JSON.
 WINDOWS = 3
+# Alternate windows of each of the two sizes in the paired scaling measurement.
+PAIR_ROUNDS = 5
 
 
 # ---------------------------------------------------------------- one scene, one size
@@ -60,16 +65,8 @@ def measure(scene, size, budget):
     rss_import = _rss_now()
 
     t = time.perf_counter()
-    if scene == "rock":
-        polygons = scenes.rock_polygons(size)
-        generated = time.perf_counter()
-        model = scenes.rock_model(polygons)
-    else:
-        bricks, walls = scenes.wall_layout(size)
-        generated = time.perf_counter()
-        model = scenes.wall_model(bricks, walls)
+    model, generated = _build(scene, size)
     built = time.perf_counter()
-    model.progress = False
 
     model.threads = 1
     t0 = time.perf_counter()
@@ -137,6 +134,50 @@ def measure(scene, size, budget):
     }
 
 
+def _build(scene, size):
+    """(model of `scene` with about `size` blocks, the time its geometry was ready)."""
+    import scenes
+
+    if scene == "rock":
+        polygons = scenes.rock_polygons(size)
+        generated = time.perf_counter()
+        model = scenes.rock_model(polygons)
+    else:
+        bricks, walls = scenes.wall_layout(size)
+        generated = time.perf_counter()
+        model = scenes.wall_model(bricks, walls)
+    model.progress = False
+    return model, generated
+
+
+def measure_pair(scene, small, large, budget):
+    """Time per block-step on 1 thread of two sizes of a scene built in one process and
+    stepped in alternate windows (PAIR_ROUNDS of each), so that both see the same state
+    of the machine: the scaling figure.  The sizes measured one after the other, minutes
+    apart, also give a ratio, but one that moves with the machine's neighbours."""
+    models = {size: _build(scene, size)[0] for size in (small, large)}
+    steps, windows = {}, {}
+    for size, model in models.items():
+        model.threads = 1
+        model.cycle(WARMUP_STEPS)
+        t0 = time.perf_counter()
+        model.cycle(PROBE_STEPS)
+        per_step = (time.perf_counter() - t0) / PROBE_STEPS
+        steps[size] = int(min(MAX_STEPS, max(MIN_STEPS, budget / PAIR_ROUNDS / per_step)))
+        windows[size] = []
+    for _ in range(PAIR_ROUNDS):
+        for size, model in models.items():
+            t0 = time.perf_counter()
+            model.cycle(steps[size])
+            windows[size].append((time.perf_counter() - t0) / steps[size] / model.n_blocks)
+    best = {size: min(w) for size, w in windows.items()}
+    return {"scene": scene, "blocks": {str(s): int(m.n_blocks) for s, m in models.items()},
+            "steps": {str(s): n for s, n in steps.items()},
+            "window_block_step_s": {str(s): w for s, w in windows.items()},
+            "block_step_s": {str(s): b for s, b in best.items()},
+            "ratio": best[large] / best[small]}
+
+
 def _rss_now():
     """Resident memory of this process now (MB), from /proc (0 where there is none)."""
     try:
@@ -157,10 +198,11 @@ def _threading_layer(numba):
 
 
 # ---------------------------------------------------------------- driver
-def run_one(scene, size, budget):
-    """measure() in a fresh interpreter; returns its dict."""
+def run_one(scene, size, budget, pair_with=None):
+    """measure() (measure_pair() with pair_with, the larger size) in a fresh
+    interpreter; returns its dict."""
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", scene, str(size),
-           "--budget", str(budget)]
+           "--budget", str(budget)] + ([] if pair_with is None else ["--pair", str(pair_with)])
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(HERE)] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
     done = subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -171,10 +213,13 @@ def run_one(scene, size, budget):
     return json.loads(lines[-1][len("RESULT "):])
 
 
-def scaling(rows):
+def scaling(rows, pairs=()):
     """Time per block-step at the largest size over that at the smallest, per scene and
-    thread count (1.0: perfectly linear cost per step)."""
-    out = {}
+    thread count (1.0: perfectly linear cost per step), as measured one after the other;
+    and per scene on 1 thread from the paired measurement (measure_pair)."""
+    out = {f"{p['scene']}/1 paired": {"from_blocks": min(p["blocks"].values()),
+                                      "to_blocks": max(p["blocks"].values()),
+                                      "ratio": p["ratio"]} for p in pairs}
     for scene in SCENES:
         mine = sorted((r for r in rows if r["scene"] == scene), key=lambda r: r["blocks"])
         if len(mine) < 2:
@@ -230,8 +275,11 @@ def summary(rows, scale):
         text = (f"{scene}: {lo['blocks']}-{hi['blocks']} blocks, {rate[0]:.3g}-{rate[1]:.3g} "
                 f"block-steps/s (1 thread), up to {best[1]:.3g} contact-steps/s on 1 thread, "
                 f"{best[2]:.3g} on 2")
-        if f"{scene}/1" in scale:
-            text += f", cost per block-step x{scale[f'{scene}/1']['ratio']:.2f} at the largest"
+        for key in (f"{scene}/1 paired", f"{scene}/1"):
+            if key in scale:
+                text += (f", cost per block-step x{scale[key]['ratio']:.2f} at the largest"
+                         + (" (paired)" if "paired" in key else ""))
+                break
         parts.append(text)
     return "throughput: " + "; ".join(parts)
 
@@ -245,11 +293,14 @@ def main(argv=None):
                         help="seconds of stepping to aim at per measurement (default 5)")
     parser.add_argument("--out", type=Path, default=RESULTS, help="results folder")
     parser.add_argument("--worker", nargs=2, metavar=("SCENE", "SIZE"), help=argparse.SUPPRESS)
+    parser.add_argument("--pair", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
 
     if args.worker:
         scene, size = args.worker[0], int(args.worker[1])
-        print("RESULT " + json.dumps(measure(scene, size, args.budget)), flush=True)
+        result = (measure(scene, size, args.budget) if args.pair is None
+                  else measure_pair(scene, size, args.pair, args.budget))
+        print("RESULT " + json.dumps(result), flush=True)
         return None
 
     import scenes
@@ -265,11 +316,18 @@ def main(argv=None):
                   f"{r1['step_s'] * 1e3:.2f} ms/step (1 thread) {r2['step_s'] * 1e3:.2f} "
                   f"(2 threads), {row['peak_rss_mb']:.0f} MB peak", file=sys.stderr, flush=True)
             rows.append(row)
-    scale = scaling(rows)
+    pairs = []
+    if len(sizes) > 1:
+        for scene in SCENES:
+            pair = run_one(scene, sizes[0], args.budget, pair_with=sizes[-1])
+            print(f"  {scene:4} paired {sizes[0]} / {sizes[-1]}: cost per block-step "
+                  f"x{pair['ratio']:.2f}", file=sys.stderr, flush=True)
+            pairs.append(pair)
+    scale = scaling(rows, pairs)
     args.out.mkdir(parents=True, exist_ok=True)
     report = {"benchmark": "throughput", "date": time.strftime("%Y-%m-%d %H:%M"),
               "machine": scenes.machine(), "budget_s": args.budget, "rows": rows,
-              "scaling": scale}
+              "pairs": pairs, "scaling": scale}
     (args.out / "throughput.json").write_text(json.dumps(report, indent=1))
     plot(rows, args.out / "throughput.png")
     line = summary(rows, scale)

@@ -32,7 +32,9 @@ def test_broad_phase_matches_all_pairs(rng):
                     and bbox[i, 1] <= bbox[j, 3] and bbox[j, 1] <= bbox[i, 3]):
                 brute.add((i, j))
     assert found == brute
-    assert len(found) == len(broad_phase(bbox, flags))     # each pair once
+    pairs = broad_phase(bbox, flags)
+    assert len(found) == len(pairs)                        # each pair once
+    assert (np.diff(pairs[:, 0]) >= 0).all()               # sorted by first block
 
 
 def _two_blocks(lower, upper, rounding=0.01):
