@@ -132,6 +132,17 @@ def _contacts_of(codes, floats, candidates, joint):
     return c
 
 
+def _patch(changed_at, codes, floats, candidates, groups, joint, radius, tol, row_of, n, r,
+           flags, bondable, touch):
+    """patch_contacts on the arrays r (dict name -> array); FRESH = 16, OPEN = 2,
+    BONDED = 1 as the synthetic flags."""
+    return patch_contacts(np.flatnonzero(changed_at), changed_at, codes, floats, candidates,
+                          groups, joint, radius, tol, row_of, n, r["a"], r["b"], r["corner"],
+                          r["feature"], r["kind"], r["sub"], r["slot"], r["material"],
+                          r["normal"], r["point"], r["gap"], r["length"], r["un0"], r["us"],
+                          r["fn"], r["fs"], r["state"], flags, bondable, touch, 16, 2, 1)
+
+
 def test_patch_contacts_gives_the_rows_of_compact_carry_slots_and_inherit():
     """Random changes of random candidates (contacts appear, vanish, change feature,
     pass to the other side of their pair, swap sub-rows): patching the changed ones in
@@ -152,6 +163,7 @@ def test_patch_contacts_gives_the_rows_of_compact_carry_slots_and_inherit():
             groups.append((q, q + size))
         q += size
     candidates, groups = np.array(candidates), np.array(groups)
+    refused = 0
     for trial in range(30):
         old_codes = np.where(rng.random(2 * k) < 0.5, rng.integers(0, 8, 2 * k), -1)
         floats = rng.uniform(-0.01, 0.01, (2 * k, 6))
@@ -181,14 +193,21 @@ def test_patch_contacts_gives_the_rows_of_compact_carry_slots_and_inherit():
         inherit(source, old.un0, old.us, old.fn, old.fs, old.state, new.a, new.b, new.gap,
                 new.material, flags, bondable, touch, 16, 2, 1, new.un0, new.us, new.fn,
                 new.fs, new.state)
-        # the patch, on room for the rows it may add
         row_of = slot_rows(old.slot, 2 * k)
+        if new.n > old.n:
+            # arrays without room for the added rows: refused, nothing changed
+            before = old.snapshot()
+            short = {name: getattr(old, name) for name in old.names()}
+            assert _patch(changed_at, new_codes, new_floats, candidates, groups, joint, radius,
+                          tol, row_of, old.n, short, flags, bondable, touch) == -new.n
+            for name, value in before.items():
+                assert np.array_equal(getattr(old, name), value), name
+            assert np.array_equal(row_of, slot_rows(old.slot, 2 * k))
+            refused += 1
+        # the patch, on room for the rows it may add
         r = old.room(old.n + 2 * k)
-        n = patch_contacts(np.flatnonzero(changed_at), changed_at, new_codes, new_floats,
-                           candidates, groups, joint, radius, tol, row_of, old.n, r["a"], r["b"], r["corner"], r["feature"],
-                           r["kind"], r["sub"], r["slot"], r["material"], r["normal"],
-                           r["point"], r["gap"], r["length"], r["un0"], r["us"], r["fn"],
-                           r["fs"], r["state"], flags, bondable, touch, 16, 2, 1)
+        n = _patch(changed_at, new_codes, new_floats, candidates, groups, joint, radius, tol,
+                   row_of, old.n, r, flags, bondable, touch)
         old.keep(n)
         # the unchanged rows' geometry is the narrow phase's to write, not the patch's
         unchanged = changed_at[old.slot // 2] == 0
@@ -202,3 +221,4 @@ def test_patch_contacts_gives_the_rows_of_compact_carry_slots_and_inherit():
                 assert np.array_equal(mine[name], full[name]), (trial, name)
         assert np.array_equal(row_of, slot_rows(old.slot, 2 * k))
         assert unchanged.any()
+    assert refused > 0
