@@ -49,7 +49,8 @@ ENERGY_CHECK_EVERY = 100
 # Area fraction of a block across an excavation outline that counts as straddling it.
 STRADDLE_FRACTION = 1e-3
 # When more than this fraction of the candidates' contacts changed in a step, the
-# contacts are compacted anew in parallel rather than patched in place one by one.
+# contacts are compacted anew in parallel rather than patched in place one by one
+# (about where the two cost the same, on 190k candidates).
 PATCH_FRACTION = 0.25
 # Models with fewer live blocks step on one thread (see Model._thread_count).
 PARALLEL_MIN_BLOCKS = 2000
