@@ -68,6 +68,29 @@ def test_flush_aligned_blocks_are_one_contact_per_end():
     assert c.length[touching].sum() == pytest.approx(1.0, rel=1e-9)
 
 
+def test_short_shared_edge_under_large_rounding_keeps_both_ends():
+    """A sliver wedge (edges 0.13 m) between two 2 m blocks, as a joint cut leaves at the
+    tunnel example's top, rounded by 0.1 m (capped per block): the corner centres at the
+    two ends of each shared edge are closer than the radii plus the touch tolerance, yet
+    each end is a touch of its own.  Taking the far end for a crossed corner once left the
+    wedge on its apex alone, where the overburden toppled it (InstabilityError)."""
+    apex, right, left = (0.0, 0.0), (0.086, 0.1025), (-0.086, 0.1025)
+    model = bd.Model(gravity=(0.0, 0.0), rounding=0.1)
+    model.add_block([(-2, -2), (0, -2), apex, left, (-2, 0.1025)])
+    model.add_block([(0, -2), (2, -2), (2, 0.1025), right, apex])
+    wedge = model.add_block([apex, right, left])
+    model.cycle(1)
+    c = model.contacts
+    edge = math.hypot(0.086, 0.1025)
+    for side, ends in ((0, [apex, left]), (1, [apex, right])):
+        on = (c.gap < 1e-9) & (((c.a == side) & (c.b == wedge)) | ((c.a == wedge) & (c.b == side)))
+        assert on.sum() == 2, side                     # one contact at each end
+        far = np.argmax(c.point[on, 1])
+        assert np.allclose(c.point[on][far], ends[1], atol=1e-9)
+        assert np.allclose(c.point[on][1 - far], ends[0], atol=1e-9)
+        assert c.length[on].sum() == pytest.approx(edge, rel=1e-9)
+
+
 @pytest.mark.parametrize("shift", [0.3, 1.0 - 1e-6, 1.0, 1.0 + 1e-6, 1.005])
 def test_corner_gap_is_continuous_over_a_corner(shift):
     """A unit square whose lower-left corner moves along the top of another and over its

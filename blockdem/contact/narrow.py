@@ -177,7 +177,15 @@ def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw, ed, el,
              near, g0, g1):
     """Whether corner i (centre c) against b's edge is the same touch as a corner of that
     edge against an edge of a at i: nearly parallel edges crossed by less than the
-    rounding, where each corner projects inside the other's edge."""
+    rounding, where each corner projects inside the other's edge.
+
+    Only the corner at i's own end counts.  The facing edges run opposite ways (both
+    polygons counter-clockwise), so that is the end of b's edge when a's edge starts at
+    i and its start when a's edge ends there; the corner at the far end, against a's
+    edge from i, is the other end of a shared segment, a touch of its own.  Nearness
+    alone cannot tell them apart: a short edge (a sliver's, under a large rounding) has
+    the corner centres of both its ends within `reach` of each other, and dropping the
+    far end's touch left the sliver on one point, free to topple."""
     for k in (edge, _next(edge, sb, eb)):
         if not convex[k]:
             continue
@@ -185,7 +193,11 @@ def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw, ed, el,
             continue
         back_kind, back_feature = _nearest_back(k, sa, ea, a_disc, cw, ed, el, candidates, near,
                                                 g0, g1)
-        if back_kind == _CE and (back_feature == i or _next(back_feature, sa, ea) == i):
+        if back_kind != _CE:
+            continue
+        if k == edge and _next(back_feature, sa, ea) == i:
+            return True
+        if k != edge and back_feature == i:
             return True
     return False
 
