@@ -67,6 +67,7 @@ def measure(scene, size, budget):
     t = time.perf_counter()
     model, generated = _build(scene, size)
     built = time.perf_counter()
+    rss_built, peak_built = _rss_now(), _peak_mb()
 
     model.threads = 1
     t0 = time.perf_counter()
@@ -113,7 +114,7 @@ def measure(scene, size, budget):
             "block_step_s": step / model.n_blocks,
             "stage_step_s": {k: stages.get(k, 0.0) / done for k in STAGES},
         }
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0   # kB -> MB on Linux
+    peak = _peak_mb()
     return {
         "scene": scene,
         "size": size,
@@ -130,7 +131,12 @@ def measure(scene, size, budget):
         "runs": runs,
         "peak_rss_mb": peak,
         "rss_after_import_mb": rss_import,
+        "rss_after_setup_mb": rss_built,
+        "peak_setup_mb": peak_built,
+        "rss_end_mb": _rss_now(),
         "kb_per_block": (peak - rss_import) * 1024.0 / model.n_blocks,
+        # what stepping adds over the built model (contacts, buffers, rollback copy)
+        "kb_per_block_stepping": (_rss_now() - rss_built) * 1024.0 / model.n_blocks,
     }
 
 
@@ -176,6 +182,11 @@ def measure_pair(scene, small, large, budget):
             "window_block_step_s": {str(s): w for s, w in windows.items()},
             "block_step_s": {str(s): b for s, b in best.items()},
             "ratio": best[large] / best[small]}
+
+
+def _peak_mb():
+    """Peak resident memory of this process so far (MB; ru_maxrss is in kB on Linux)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def _rss_now():
