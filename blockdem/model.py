@@ -951,7 +951,8 @@ class Model:
         tol = 0.25 * self._skin
         codes, floats, near, changed_at = self._narrow_out
         k = len(self._candidates)
-        # in place: the contacts are the rows of last step's narrow phase, codes
+        # in place: the contacts are the rows of last step's narrow phase on these same
+        # candidates, so only the candidates whose codes change need redoing
         in_place = self.REUSE_CONTACTS and not self._relisted and len(codes) == 2 * k
         if not in_place and len(codes) != 2 * k:      # the candidates were listed anew
             codes = np.empty(2 * k, dtype=np.int64)
@@ -966,8 +967,8 @@ class Model:
                                b.vert_world, edge_world, edge_length, b.convex, b.corner_length,
                                b.radius, b.flags, tol, codes, floats, near, changed_at,
                                self._quiet, sleep_steps, not in_place,
-                               self._row_of if in_place else codes, c.normal, c.point, c.gap,
-                               c.length)
+                               self._row_of if in_place else codes,     # (unread if not)
+                               c.normal, c.point, c.gap, c.length)
         if not (in_place and self._patch(changed, tol)):
             if in_place:        # the unchanged contacts' new geometry is in their rows
                 put_geometry(c.slot, c.normal, c.point, c.gap, c.length, changed_at, floats)
@@ -993,7 +994,7 @@ class Model:
                     b.radius, tol, self._row_of, c.n, r["a"], r["b"], r["corner"],
                     r["feature"], r["kind"], r["sub"], r["slot"], r["material"], r["normal"],
                     r["point"], r["gap"], r["length"], r["un0"], r["us"], r["fn"], r["fs"],
-                    r["state"], b.flags, (table[:, 3] > 0) | (table[:, 4] > 0), self._touch,
+                    r["state"], b.flags, _bondable(table), self._touch,
                     int(BlockFlag.FRESH), int(ContactState.OPEN), int(ContactState.BONDED))
             c.keep(n)
         return True
@@ -1025,7 +1026,7 @@ class Model:
         new.state = np.empty(new.n, dtype=np.int64)
         table = self._table()
         inherit(source, old.un0, old.us, old.fn, old.fs, old.state, new.a, new.b, new.gap,
-                new.material, b.flags, (table[:, 3] > 0) | (table[:, 4] > 0), self._touch,
+                new.material, b.flags, _bondable(table), self._touch,
                 int(BlockFlag.FRESH), int(ContactState.OPEN), int(ContactState.BONDED),
                 new.un0, new.us, new.fn, new.fs, new.state)
         self._contacts = new
@@ -1218,6 +1219,12 @@ class Model:
     def _restart_ledger(self):
         self._ledger[:] = 0.0
         self._ledger[LEDGER.index("reference")] = sum(self._kinetic_and_strain())
+
+
+def _bondable(table):
+    """bool[materials]: joints with a bond to give an intact contact (cohesion or
+    tension in materials.JOINT_COLUMNS 3 and 4)."""
+    return (table[:, 3] > 0) | (table[:, 4] > 0)
 
 
 def _no_clock(stage):

@@ -84,11 +84,11 @@ def test_contacts_patched_in_place_are_those_of_a_full_relisting(monkeypatch, fr
     def checked(self, sleep_steps=0):
         twin = copy.deepcopy(self)
         twin.REUSE_CONTACTS = False
-        before = self._contacts.n
+        before, relisted = self._contacts.n, self._relisted
         real(self, sleep_steps)
         real(twin, sleep_steps)
         changed = int(self._narrow_out[3].sum())
-        if 0 < changed and not self._relisted and twin._contacts is not self._contacts:
+        if changed and not relisted:          # contacts changed between two broad phases
             seen["patched"] += 1
             seen["fewer"] += self._contacts.n < before
             seen["more"] += self._contacts.n > before
@@ -111,7 +111,7 @@ def test_patched_contacts_run_as_the_full_relisting(monkeypatch):
     another order), so positions agree to round-off, 1e-9 m after 600 steps."""
     import blockdem as bd
 
-    fast, slow = _sliding_scene(monkeypatch, True), None
+    fast = _sliding_scene(monkeypatch, True)
     fast.cycle(600)
     slow = _sliding_scene(monkeypatch, False)
     slow.cycle(600)
