@@ -150,7 +150,7 @@ def _example(name, small, out, extra):
 
 
 def _info(file):
-    from .io import checkpoint_info
+    from .checkpoint import info as checkpoint_info
 
     info = checkpoint_info(file)
     histories = info["histories"]

@@ -18,11 +18,13 @@ that moves, an excavation, a boundary load or a change of gravity pushes its unb
 force above WAKE_FACTOR x the sleeping threshold.
 """
 
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
 
+from .energy import Ledger
 from .errors import BlockdemError
 from .state import BlockFlag
 
@@ -32,6 +34,9 @@ _HOLD_X = int(BlockFlag.HOLD_X)
 _HOLD_Y = int(BlockFlag.HOLD_Y)
 _DETACHED = int(BlockFlag.DETACHED)
 _HOLD_SPIN = int(BlockFlag.HOLD_SPIN)
+_GRAVITY_WORK = int(Ledger.GRAVITY_WORK)
+_BOUNDARY_WORK = int(Ledger.BOUNDARY_WORK)
+_DAMPING = int(Ledger.DAMPING)
 
 # Default time step as a fraction of the stable limit `stable_dt`.
 SAFETY_FACTOR = 0.5
@@ -73,35 +78,55 @@ class Sleep:
             raise BlockdemError(f"Sleep: steps = {self.steps!r}; allowed: a whole number >= 1")
 
 
+# Sleep's thresholds for one step: force (N), speed (m/s), steps (0: sleeping off).
+SleepLimits = namedtuple("SleepLimits", ("force", "speed", "steps"))
+AWAKE = SleepLimits(0.0, 0.0, 0)
+
+
 @njit(cache=True, parallel=True)
-def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass, inv_mass,
-              inv_inertia, reach, flags, load, gravity, dt, alpha, energy, quiet,
-              sleep_force, sleep_speed, sleep_steps):
+def integrate(blocks, ext_force, ext_moment, inv_mass, inv_inertia, gravity, dt, alpha, energy,
+              sleep):
     """Advance every block one step in place; returns (max unbalanced force of the
     awake blocks (N), mean applied force (N), max unbalanced force of the sleeping
     blocks (N)) over free blocks not falling (DETACHED): the parts of the static ratio.
 
-    pos, vel, force, ext_force: float64[n, 2]; angle, omega, moment, ext_moment, mass,
-    inv_mass, inv_inertia, reach, load: float64[n]; flags: int64[n]; gravity: float64[2]
-    (m/s^2); dt: s; alpha: local damping fraction in [0, 1).  Fixed blocks keep their
-    prescribed velocity; HOLD_X / HOLD_Y blocks (rollers) keep that velocity component,
-    HOLD_SPIN blocks their spin.
+    blocks: state.BlockArrays: pos, vel, angle, omega are advanced; force, moment, load
+    (the summed contact loads), mass, reach and flags are read.  ext_force: float64[n, 2]
+    (N), ext_moment: float64[n] (N m) boundary loads; inv_mass, inv_inertia: float64[n],
+    the blocks' own or those of a mass-scaled solve; gravity: float64[2] (m/s^2); dt: s;
+    alpha: local damping fraction in [0, 1).  Fixed blocks keep their prescribed
+    velocity; HOLD_X / HOLD_Y blocks (rollers) keep that velocity component, HOLD_SPIN
+    blocks their spin.
     An unbalanced moment counts as the force |M| / reach, so a block that is balanced in
     force but not in moment is not mistaken for one at rest.
 
-    energy: float64[8] ledger (J): adds the work of gravity (slot 0), of boundary loads
-    and moving fixed blocks (1) and the work local damping takes out (3), each force
-    times the mean of the old and new half-step velocities times dt, which is exactly
-    the kinetic energy change of central differences.
+    energy: the energy.Ledger array (J): adds the work of gravity, of boundary loads and
+    moving fixed blocks and the work local damping takes out, each force times the mean
+    of the old and new half-step velocities times dt, which is exactly the kinetic
+    energy change of central differences.
 
-    quiet: int64[n] quiet steps in a row of each block, updated in place: a free block
-    with quiet >= sleep_steps is asleep and is not moved; a fixed block gets
-    sleep_steps when it does not move, else 0, so that quiet[i] >= sleep_steps always
-    means "did not move this step".  sleep_force (N), sleep_speed (m/s): the thresholds
-    of Sleep; sleep_steps = 0 turns sleeping off (quiet is then left alone).  A block
-    falls asleep in place (its velocity, put to zero, is counted as damped), and wakes
-    when its unbalanced force passes WAKE_FACTOR x sleep_force.
+    sleep: SleepLimits (force N, speed m/s, steps) of Sleep for this step; steps = 0
+    turns sleeping off (quiet is then left alone).  blocks.quiet (int64[n], quiet steps
+    in a row) is updated in place: a free block with quiet >= steps is asleep and is not
+    moved; a fixed block gets `steps` when it does not move, else 0, so that quiet[i] >=
+    steps always means "did not move this step".  A block falls asleep in place (its
+    velocity, put to zero, is counted as damped), and wakes when its unbalanced force
+    passes WAKE_FACTOR x sleep.force.
     """
+    pos = blocks.pos
+    vel = blocks.vel
+    angle = blocks.angle
+    omega = blocks.omega
+    force = blocks.force
+    moment = blocks.moment
+    load = blocks.load
+    quiet = blocks.quiet
+    mass = blocks.mass
+    reach = blocks.reach
+    flags = blocks.flags
+    sleep_force = sleep.force
+    sleep_speed = sleep.speed
+    sleep_steps = sleep.steps
     worst = 0.0
     worst_asleep = 0.0
     applied = 0.0
@@ -191,9 +216,9 @@ def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass
             broken += 1
     if broken:
         worst = np.inf
-    energy[0] += gravity_work
-    energy[1] += boundary_work
-    energy[3] += damping_work
+    energy[_GRAVITY_WORK] += gravity_work
+    energy[_BOUNDARY_WORK] += boundary_work
+    energy[_DAMPING] += damping_work
     if n_free == 0:
         return worst if not np.isfinite(worst) else 0.0, 0.0, 0.0
     return worst, applied / n_free, worst_asleep

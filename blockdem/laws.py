@@ -9,6 +9,8 @@ the contact forces into forces and moments on the blocks.
 import numpy as np
 from numba import njit, prange
 
+from .energy import Ledger
+from .materials import JointColumn
 from .state import ContactState
 
 _BONDED = int(ContactState.BONDED)
@@ -17,28 +19,37 @@ _OPEN = int(ContactState.OPEN)
 _BROKEN = int(ContactState.BROKEN)
 _SLIPPED = int(ContactState.SLIPPED)
 _OPENED = int(ContactState.OPENED)
+_KN = int(JointColumn.KN)
+_KS = int(JointColumn.KS)
+_TAN_FRICTION = int(JointColumn.TAN_FRICTION)
+_COHESION = int(JointColumn.COHESION)
+_TENSION = int(JointColumn.TENSION)
+_TAN_DILATION = int(JointColumn.TAN_DILATION)
+_DILATION_LIMIT = int(JointColumn.DILATION_LIMIT)
+_FRICTION = int(Ledger.FRICTION)
+_VISCOUS = int(Ledger.VISCOUS)
+_BONDS = int(Ledger.BONDS)
 # Separation (m) below which a contact counts as closed: blocks cut from one polygon
 # touch with gaps of round-off size, which must neither open a bond nor flag an opening.
 OPENING_TOLERANCE = 1e-12
 
 
 @njit(cache=True, parallel=True)
-def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
-            pos, vel, omega, inv_mass, radius, table, dt, viscous, force_out, energy, quiet,
-            wake_speed):
+def coulomb(contacts, blocks, table, dt, viscous, energy, wake_speed):
     """Coulomb slip law for every contact, in place.
 
-    Contact arrays as in state.Contacts (c rows); block arrays pos, vel: float64[n, 2],
-    omega, inv_mass: float64[n]; table: float64[k, 7] rows of materials.JOINT_COLUMNS;
-    radius: float64[n] (m) rounding; dt: s; viscous: critical damping ratio of the
-    contact dashpots (0 = none); force_out: float64[c, 2] (N), total force on block a
-    (springs + dashpots); energy: float64[8] ledger (J), adds friction (slot 2),
-    dashpots (4) and the strain energy a breaking bond releases (5).
+    contacts: state.ContactArrays (c rows), whose fn, fs, un0, us, state and force
+    (float64[c, 2] (N), the total force on block a: springs + dashpots) it updates;
+    blocks: state.BlockArrays, read for pos, vel, omega, inv_mass and radius (m,
+    rounding), and quiet (int64[n] quiet steps, integrate.Sleep): with wake_speed
+    (m/s) > 0, both blocks of a contact whose sides move apart faster than that are
+    woken (their quiet count zeroed: a neighbour moves), 0 = sleeping off.
+    table: float64[k, len(JointColumn)] joint laws; dt: s; viscous: critical damping
+    ratio of the contact dashpots (0 = none); energy: the energy.Ledger array (J), to
+    which it adds friction, dashpots (viscous) and the strain energy breaking bonds
+    release (bonds).
     Returns the deepest overlap as a fraction of the two rounding radii: beyond 1 a
     corner has passed through the other block's core, and the geometry means nothing.
-    quiet: int64[n] quiet steps of each block (integrate.Sleep); wake_speed (m/s) > 0:
-    both blocks of a contact whose sides move apart faster than that are woken (their
-    quiet count zeroed: a neighbour moves), 0 = sleeping off.
 
         Fn = kn * L * (overlap + un0)              (compression positive)
         Fn < -T L          -> opens: Fn = Fs = 0, bond lost
@@ -51,6 +62,25 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
     corner really overlaps, and edge contact lengths that change while sliding keep
     stress = force / length.
     """
+    a = contacts.a
+    b = contacts.b
+    normal = contacts.normal
+    point = contacts.point
+    gap = contacts.gap
+    length = contacts.length
+    material = contacts.material
+    un0 = contacts.un0
+    us = contacts.us
+    fn = contacts.fn
+    fs = contacts.fs
+    state = contacts.state
+    force_out = contacts.force
+    pos = blocks.pos
+    vel = blocks.vel
+    omega = blocks.omega
+    inv_mass = blocks.inv_mass
+    radius = blocks.radius
+    quiet = blocks.quiet
     friction = 0.0      # reductions over the parallel loop, added to the ledger after it
     bonds = 0.0
     dashpots = 0.0
@@ -77,14 +107,14 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
         dus = vs * dt
         mat = material[c]
         L = length[c]
-        kn = table[mat, 0] * L
-        ks = table[mat, 1] * L
+        kn = table[mat, _KN] * L
+        ks = table[mat, _KS] * L
         was_open = (state[c] & _OPEN) != 0
         st = state[c] & ~(_SLIP | _OPEN)
         dilation = 0.0
         bonded = (st & _BONDED) != 0
         f_n = kn * (un0[c] - gap[c])
-        tension = table[mat, 4] * L if bonded else 0.0
+        tension = table[mat, _TENSION] * L if bonded else 0.0
         if f_n < -tension and un0[c] - gap[c] < -OPENING_TOLERANCE:
             if bonded:
                 st = (st & ~_BONDED) | _BROKEN
@@ -97,12 +127,13 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
         else:
             f_n = max(f_n, -tension)
             f_s = fs[c] - ks * dus
-            limit = f_n * table[mat, 2] + (table[mat, 3] * L if bonded else 0.0)
+            cohesion = table[mat, _COHESION] * L if bonded else 0.0
+            limit = f_n * table[mat, _TAN_FRICTION] + cohesion
             if abs(f_s) > limit:
                 if bonded:
                     st = (st & ~_BONDED) | _BROKEN
                     peak = max(limit, 0.0)
-                    limit = f_n * table[mat, 2]
+                    limit = f_n * table[mat, _TAN_FRICTION]
                     # the shear spring unloads from the peak to the residual strength
                     bonds += 0.5 * (peak * peak - max(limit, 0.0) ** 2) / ks
                 limit = max(limit, 0.0)
@@ -110,8 +141,8 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
                 friction += limit * (abs(f_s) - limit) / ks
                 f_s = limit if f_s > 0.0 else -limit
                 st |= _SLIP | _SLIPPED
-                if abs(us[c]) < table[mat, 6]:
-                    dilation = abs(dus) * table[mat, 5]
+                if abs(us[c]) < table[mat, _DILATION_LIMIT]:
+                    dilation = abs(dus) * table[mat, _TAN_DILATION]
                     un0[c] += dilation
                     # that share of the shear work lifts the joint instead of heating it
                     friction += -f_n * dilation
@@ -130,21 +161,29 @@ def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
         dashpots += -(dn * vn + ds * vs) * dt
         force_out[c, 0] = (f_n + dn) * nx + (f_s + ds) * tx
         force_out[c, 1] = (f_n + dn) * ny + (f_s + ds) * ty
-    energy[2] += friction
-    energy[4] += dashpots
-    energy[5] += bonds
+    energy[_FRICTION] += friction
+    energy[_VISCOUS] += dashpots
+    energy[_BONDS] += bonds
     return deepest
 
 
 @njit(cache=True)
-def gather_forces(a, b, point, force_c, pos, force, moment, load):
+def gather_forces(contacts, blocks):
     """Sum contact forces into block forces and moments, in place.
 
-    a, b: int64[c]; point, force_c: float64[c, 2] (m, N) force on a;
-    pos, force: float64[n, 2]; moment, load: float64[n] (N m, N).  `load` sums the
-    magnitudes of the contact forces on a block, the scale of its applied force for
-    the unbalanced-force ratio.
+    contacts: state.ContactArrays, read for a, b, point and force (N, on a);
+    blocks: state.BlockArrays, whose force (N), moment (N m) and load (N) it writes.
+    `load` sums the magnitudes of the contact forces on a block, the scale of its
+    applied force for the unbalanced-force ratio.
     """
+    a = contacts.a
+    b = contacts.b
+    point = contacts.point
+    force_c = contacts.force
+    pos = blocks.pos
+    force = blocks.force
+    moment = blocks.moment
+    load = blocks.load
     force[:] = 0.0
     moment[:] = 0.0
     load[:] = 0.0

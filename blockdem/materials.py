@@ -5,6 +5,7 @@ made it.  The solver turns them into rows of a NumPy table (`joint_table`) for t
 kernels.  Imports nothing of blockdem but its errors.
 """
 
+import enum
 import math
 import numbers
 from dataclasses import dataclass
@@ -95,17 +96,33 @@ class Coulomb:
             _validate(self, "dilation_limit", low=0.0, low_open=False)
 
     def row(self):
-        """This law as one row of the kernels' joint table (see JOINT_COLUMNS)."""
+        """This law as one row of the kernels' joint table (see JointColumn)."""
         limit = math.inf if self.dilation_limit is None else self.dilation_limit
         return [self.kn, self.ks, math.tan(math.radians(self.friction)), self.cohesion,
                 self.tension, math.tan(math.radians(self.dilation)), limit]
 
 
-# Columns of the joint table: one row per joint material, read by laws.py.
-JOINT_COLUMNS = ("kn", "ks", "tan_friction", "cohesion", "tension", "tan_dilation",
-                 "dilation_limit")
+class JointColumn(enum.IntEnum):
+    """Columns of the joint table: one row per joint material, read by laws.py."""
+
+    KN = 0              # normal stiffness (Pa/m)
+    KS = 1              # shear stiffness (Pa/m)
+    TAN_FRICTION = 2    # tan(phi)
+    COHESION = 3        # c (Pa)
+    TENSION = 4         # T (Pa)
+    TAN_DILATION = 5    # tan(psi)
+    DILATION_LIMIT = 6  # shear displacement where dilation stops (m), inf for none
+
+
+JOINT_COLUMNS = tuple(column.name.lower() for column in JointColumn)
 
 
 def joint_table(joints):
-    """float64[n_materials, 7] table of joint laws, columns as JOINT_COLUMNS."""
-    return np.array([j.row() for j in joints], dtype=np.float64).reshape(-1, len(JOINT_COLUMNS))
+    """float64[n_materials, len(JointColumn)] table of joint laws."""
+    return np.array([j.row() for j in joints], dtype=np.float64).reshape(-1, len(JointColumn))
+
+
+def bondable(table):
+    """bool[materials]: joints with a bond to give an intact contact (cohesion or
+    tension)."""
+    return (table[:, JointColumn.COHESION] > 0) | (table[:, JointColumn.TENSION] > 0)

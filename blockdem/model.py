@@ -6,52 +6,45 @@ integrate, checks.  Everything else here is bookkeeping around it: adding blocks
 fixing them, choosing the time step, and the three ways to advance (cycle, run, solve).
 """
 
+import dataclasses
 import math
 import time
 import warnings
-from dataclasses import dataclass, field
 
 import numba
 import numpy as np
 import shapely
 
+from . import checkpoint
+from .block_rows import disc_rows, polygon_rows
 from .boundary import contact_forces, side_edges, stress_at, traction_loads
-from .contact.broad import broad_phase, max_travel, update_bbox
-from .contact.narrow import corner_candidates, edge_frames, narrow_phase, place_vertices
-from .contact.persist import (carry_slots, compact, contact_keys, inherit, key_width,
-                              match_contacts, patch_contacts, put_geometry, slot_rows)
+from .contact.lifecycle import SAVED as LIFECYCLE_SAVED
+from .contact.lifecycle import SKIN_FRACTION, ContactLifecycle
+from .energy import Ledger, account, in_play, kinetic, new_ledger, strain
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
 from .geometry import as_polygon, as_polygons_and_shapes, first_overlap
-from .integrate import SAFETY_FACTOR, WAKE_FACTOR, Sleep, integrate, mass_scaling, stable_dt
-from .laws import OPENING_TOLERANCE, coulomb, gather_forces
-from .materials import Coulomb, Rock, joint_table
+from .integrate import (AWAKE, SAFETY_FACTOR, WAKE_FACTOR, Sleep, SleepLimits, integrate,
+                        mass_scaling, stable_dt)
+from .laws import coulomb, gather_forces
+from .materials import Coulomb, JointColumn, Rock, joint_table
 from .progress import Stepping
+from .results import ContactTable, History, SolveResult
 from .stress import block_stress
-from .state import BlockFlag, Blocks, Contacts, ContactState, disc_rows, polygon_rows
+from .state import BlockFlag, Blocks, Contacts, ContactState
+
+__all__ = ["ContactTable", "History", "Model", "SolveResult"]
 
 # Blocks may overlap by this fraction of the median block size (round-off of shared
 # edges) before add_block calls it an overlap.
 OVERLAP_TOLERANCE = 1e-6
-# Verlet skin of the broad phase, as a fraction of the median block size.
-SKIN_FRACTION = 0.1
-# Gap (fraction of the median block size) below which blocks count as touching.
-TOUCH_FRACTION = 1e-10
 # A good state is kept every this many steps, to roll back to if a run goes unstable.
 CHECKPOINT_EVERY = 1000
-# Slots of the energy ledger, Model._ledger (the kernels add to 0-5).
-LEDGER = ("gravity_work", "boundary_work", "friction", "damping", "viscous", "bonds",
-          "excavated", "reference", "scale")
-LEDGER_SIZE = len(LEDGER)
 # Energy created beyond this fraction of all that was put in means the run is unstable.
 ENERGY_CREATED_LIMIT = 0.1
 # Steps between the energy checks of instability.
 ENERGY_CHECK_EVERY = 100
 # Area fraction of a block across an excavation outline that counts as straddling it.
 STRADDLE_FRACTION = 1e-3
-# When more than this fraction of the candidates' contacts changed in a step, the
-# contacts are compacted anew in parallel rather than patched in place one by one
-# (about where the two cost the same, on 190k candidates).
-PATCH_FRACTION = 0.25
 # Models with fewer live blocks step on one thread (see Model._thread_count).
 PARALLEL_MIN_BLOCKS = 2000
 # Loops shorter than this show no progress bar unless asked to.
@@ -60,99 +53,6 @@ PROGRESS_MIN_STEPS = 2000
 DETACH_CHECK_EVERY = 100
 # Checks in a row with a growing speed that mark a moving block as sliding away.
 RUNAWAY_CHECKS = 5
-
-
-@dataclass(frozen=True)
-class SolveResult:
-    """What one `Model.solve` (one stage) did.
-
-    converged: ratio fell below target      steps: steps taken; ratio: final ratio
-    ratio_history: ratio after every step   max_displacement: m, largest block
-                                            displacement during the stage
-    moved: ids of blocks that moved more than the threshold during the stage
-    falling: ids of blocks that fall (no contact, speeding up) or slide away (speeding
-             up check after check): the unstable key blocks
-    slipped, opened: ids of contacts (rows of Model.contacts) that slipped or opened
-                     during the stage
-    """
-
-    converged: bool
-    steps: int
-    ratio: float
-    target: float
-    ratio_history: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    max_displacement: float = 0.0
-    moved: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-    falling: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-    slipped: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-    opened: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-
-    @property
-    def stable(self):
-        """Equilibrium reached and no block falling."""
-        return self.converged and len(self.falling) == 0
-
-    def __str__(self):
-        verdict = "converged" if self.converged else "NOT converged (step cap hit)"
-        text = f"{verdict}: ratio {self.ratio:.3g} (target {self.target:.3g}) after {self.steps} steps"
-        if len(self.ratio_history):
-            text += (f"; max displacement {self.max_displacement:.3g} m, {len(self.moved)} blocks "
-                     f"moved, {len(self.falling)} falling, {len(self.slipped)} contacts slipped, "
-                     f"{len(self.opened)} opened")
-        return text
-
-
-class History:
-    """A quantity recorded every `every` steps: arrays step, time (s) and value."""
-
-    def __init__(self, name, fn, every):
-        self.name, self.fn, self.every = name, fn, every
-        self._rows = []
-
-    def take(self, model):
-        self._rows.append((model.step, model.time, self.fn(model)))
-
-    @property
-    def step(self):
-        return np.array([r[0] for r in self._rows], dtype=np.int64)
-
-    @property
-    def time(self):
-        return np.array([r[1] for r in self._rows])
-
-    @property
-    def value(self):
-        return np.array([r[2] for r in self._rows])
-
-    def __len__(self):
-        return len(self._rows)
-
-
-@dataclass(frozen=True)
-class ContactTable:
-    """Snapshot of the live contacts: one row per contact.
-
-    a, b: block ids (a's corner touches b); point, normal: (c, 2) m and unit (b -> a);
-    fn (compression +), fs: N; length, gap: m; kind: ContactKind; state: ContactState bits.
-    """
-
-    a: np.ndarray
-    b: np.ndarray
-    point: np.ndarray
-    normal: np.ndarray
-    fn: np.ndarray
-    fs: np.ndarray
-    length: np.ndarray
-    gap: np.ndarray
-    kind: np.ndarray
-    state: np.ndarray
-
-    def __len__(self):
-        return len(self.a)
-
-    def has(self, flag):
-        """bool mask of contacts whose state has `flag` (a ContactState)."""
-        return (self.state & int(flag)) != 0
 
 
 class Model:
@@ -168,10 +68,6 @@ class Model:
     blocks at rest stop being integrated until a load or a neighbour moves them; see
     Model.asleep).
     """
-
-    # Contacts that are the same as last step's keep their rows (narrow phase); off only
-    # in the test that checks this shortcut changes nothing.
-    REUSE_CONTACTS = True
 
     def __init__(self, gravity=(0.0, -9.81), joint=None, rounding=None):
         g = np.asarray(gravity, dtype=float)
@@ -193,36 +89,17 @@ class Model:
         self.step = 0
         self._blocks = Blocks()
         self._contacts = Contacts()
-        self._pairs = np.zeros((0, 2), dtype=np.int64)
-        self._candidates = np.zeros((0, 3), dtype=np.int64)   # corner a, block b, corner
-        self._groups = np.zeros((0, 2), dtype=np.int64)       # candidate range of each pair
-        self._relisted = True       # candidates listed anew since the last narrow phase
-        # narrow phase output (codes, floats, nearest features, changed_at), reused; and the
-        # contact of each of its rows
-        self._narrow_out = (np.empty(0, dtype=np.int64), np.empty((0, 6)),
-                            np.empty(0, dtype=np.int64), np.empty(0, dtype=np.uint8))
-        self._row_of = None
-        self._broad_pos = np.zeros((0, 2))
-        self._broad_angle = np.zeros(0)
-        self._broad_stale = True
-        self._skin = 0.0
-        self._touch = OPENING_TOLERANCE
+        self._lifecycle = ContactLifecycle()    # broad and narrow phase, and their buffers
         self._user_dt = None
-        self._force_c = np.zeros((0, 2))
-        self._load = np.zeros(0)
         self._ratio = np.inf
         self._applied = 0.0         # mean applied force of the last step (N), for sleeping
         self._sleep_cap = None      # cap of the sleeping ratio in a solve's last check
         self._ratio_awake = np.inf  # the static ratio of the awake blocks alone
-        self._quiet = np.zeros(0, dtype=np.int64)   # quiet steps in a row, per block
-        self._edges = None          # edge directions (own frame, world) and lengths, derived
         self._good = None
         self._histories = {}
         self._insitu = None
         self._relax = None          # [force, moment, total steps, steps left] of excavation
-        # energy ledger (J): work of gravity, of boundaries; dissipated by friction, local
-        # damping, dashpots, breaking bonds; taken out by excavation; reference energy
-        self._ledger = np.zeros(LEDGER_SIZE)
+        self._ledger = new_ledger()  # energy.Ledger slots (J)
         self._stage_times = {}      # seconds per stage of the cycle, when timing
         self._table_key, self._table_cache = None, None   # joint table and the laws it is of
         self._clock = _no_clock
@@ -283,7 +160,7 @@ class Model:
         self._blocks.vel[ids] = v
         self._blocks.omega[ids] = spin
         self._wake(ids)
-        self._ledger[LEDGER.index("reference")] += self._kinetic_and_strain()[0] - before
+        self._ledger[Ledger.REFERENCE] += self._kinetic_and_strain()[0] - before
 
     def free(self, ids_or_mask):
         """Release fixed blocks: they move under the forces on them again."""
@@ -349,35 +226,29 @@ class Model:
 
     def _append(self, rows):
         ids = self._blocks.append(rows)
-        n = self._blocks.n
-        self._load = np.zeros(n)
-        self._quiet = np.concatenate([self._quiet, np.zeros(len(ids), dtype=np.int64)])
-        self._edges = None
-        self._broad_pos = np.zeros((n, 2))
-        self._broad_angle = np.zeros(n)
-        self._changed()
+        self._lifecycle.shapes_changed(self._blocks.n)
         return ids
 
     def _changed(self):
         """Blocks or their fixity changed: redo the broad phase."""
-        self._broad_stale = True
+        self._lifecycle.blocks_changed()
 
     def _wake(self, ids=None):
         """Wake blocks (all when ids is None): their motion was set by hand."""
         if ids is None:
-            self._quiet[:] = 0
+            self._blocks.quiet[:] = 0
         else:
-            self._quiet[ids] = 0
+            self._blocks.quiet[ids] = 0
 
     @property
     def asleep(self):
         """bool[n]: free blocks that are asleep (Model.sleep), not integrated this step."""
         b = self._blocks
         rule = self._sleep_rule()
-        if rule is None or len(self._quiet) != b.n:
+        if rule is None:
             return np.zeros(b.n, dtype=bool)
         free = (b.flags & int(BlockFlag.FIXED | BlockFlag.REMOVED)) == 0
-        return _readonly(free & (self._quiet >= rule.steps))
+        return _readonly(free & (b.quiet >= rule.steps))
 
     def _sleep_rule(self):
         """Model.sleep as a Sleep, or None when off."""
@@ -391,19 +262,18 @@ class Model:
                                 f"{type(rule).__name__}")
         return rule
 
-    def _sleep_thresholds(self, dt):
-        """(force N, speed m/s, steps) of Sleep for this step; steps 0 when off."""
+    def _sleep_limits(self, dt):
+        """integrate.SleepLimits of Sleep for this step (AWAKE when sleeping is off)."""
         rule = self._sleep_rule()
         if rule is None:
-            return 0.0, 0.0, 0
-        if len(self._quiet) != self._blocks.n:        # a checkpoint from before sleeping
-            self._quiet = np.zeros(self._blocks.n, dtype=np.int64)
+            return AWAKE
         ratio = rule.ratio
         if self._sleep_cap is not None:
             ratio = min(ratio, self._sleep_cap)
-        size = self._skin / SKIN_FRACTION
+        size = self._lifecycle.skin / SKIN_FRACTION
         closure = self._applied / (self._stiffness() * size)
-        return ratio * self._applied, ratio * closure / dt, rule.steps
+        return SleepLimits(float(ratio * self._applied), float(ratio * closure / dt),
+                           int(rule.steps))
 
     def _ids(self, ids_or_mask):
         """Block rows from ids or a boolean mask; a removed or unknown id raises."""
@@ -432,7 +302,7 @@ class Model:
 
     def _stiffness(self):
         """The largest joint stiffness (Pa/m), which bounds the stable step."""
-        return float(np.max(self._table()[:, :2]))
+        return float(np.max(self._table()[:, [JointColumn.KN, JointColumn.KS]]))
 
     @property
     def dt(self):
@@ -584,7 +454,7 @@ class Model:
         free = (b.flags & int(BlockFlag.FIXED | BlockFlag.REMOVED)) == 0
         rising = free & (speed > last)
         rises = np.where(rising, rises + 1, 0)
-        loose = self._load == 0.0
+        loose = b.load == 0.0
         travelled = np.hypot(*(b.pos - start).T) > moved
         away = rising & (loose | ((rises >= RUNAWAY_CHECKS) & travelled))
         b.flags[away] |= int(BlockFlag.DETACHED)
@@ -624,13 +494,13 @@ class Model:
         if not (np.isfinite(stress).all() and grad.shape == (3,) and np.isfinite(grad).all()):
             raise BlockdemError(f"insitu: stresses {stress.tolist()} and gradient {grad.tolist()} "
                                 f"must be finite (gradient has 3 components)")
-        self._broad_phase()
-        self._narrow_phase()
-        c = self._contacts
-        touching = c.gap <= self._touch
+        b, c, table = self._blocks, self._contacts, self._table()
+        self._lifecycle.relist(b)
+        self._lifecycle.narrow(b, c, table)
+        touching = c.gap <= self._lifecycle.touch
         px, py, pxy = stress_at(c.point[touching], stress, grad, datum)
         fn, fs = contact_forces(c.normal[touching], px, py, pxy, c.length[touching])
-        kn = self._table()[c.material[touching], 0] * c.length[touching]
+        kn = table[c.material[touching], JointColumn.KN] * c.length[touching]
         c.fn[touching], c.fs[touching] = fn, fs
         c.un0[touching] = fn / kn + c.gap[touching]
         c.us[touching] = 0.0
@@ -728,13 +598,12 @@ class Model:
         leaving[gone] = True
         force = np.zeros((b.n, 2))
         moment = np.zeros(b.n)
-        if len(self._force_c) == c.n:
-            for side, other, sign in ((c.a, c.b, 1.0), (c.b, c.a, -1.0)):
-                k = np.flatnonzero(leaving[other] & ~leaving[side])
-                f = sign * self._force_c[k]
-                r = c.point[k] - b.pos[side[k]]
-                np.add.at(force, side[k], f)
-                np.add.at(moment, side[k], r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0])
+        for side, other, sign in ((c.a, c.b, 1.0), (c.b, c.a, -1.0)):
+            k = np.flatnonzero(leaving[other] & ~leaving[side])
+            f = sign * c.force[k]
+            r = c.point[k] - b.pos[side[k]]
+            np.add.at(force, side[k], f)
+            np.add.at(moment, side[k], r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0])
         self._relax = [force, moment, steps, steps]
 
     def remove(self, ids_or_mask):
@@ -746,14 +615,13 @@ class Model:
         gone = np.zeros(b.n, dtype=bool)
         gone[ids] = True
         leaving = gone[c.a] | gone[c.b]
-        self._ledger[LEDGER.index("excavated")] += sum(self._kinetic_and_strain(gone, leaving))
+        self._ledger[Ledger.EXCAVATED] += sum(self._kinetic_and_strain(gone, leaving))
         for name in ("inv_mass", "inv_inertia", "omega", "ext_moment"):
             getattr(b, name)[ids] = 0.0
         b.vel[ids] = 0.0
         b.ext_force[ids] = 0.0
         b.ext_dipole[ids] = 0.0
         c.select(~leaving)
-        self._force_c = np.zeros((c.n, 2))
         self._changed()
 
     def history(self, name, fn, every=10):
@@ -820,40 +688,40 @@ class Model:
     def _cycle(self, dt, alpha, inv_mass=None, inv_inertia=None):
         """One step of the distinct element cycle; inv_mass, inv_inertia replace the
         blocks' own for a mass-scaled static solve."""
-        b, table, clock = self._blocks, self._table(), self._clock
+        b, c, table, clock = self._blocks, self._contacts, self._table(), self._clock
         if inv_mass is None:
             inv_mass, inv_inertia = b.inv_mass, b.inv_inertia
-        # 1. broad phase, when some block may have closed the skin since the last one
-        if self._broad_stale or self._travel() > 0.375 * self._skin:
-            self._broad_phase()
-        clock("broad")
-        # 2. narrow phase: this step's contacts, continuing last step's histories
-        sleep_force, sleep_speed, sleep_steps = self._sleep_thresholds(dt)
-        self._narrow_phase(sleep_steps)
-        c = self._contacts
-        clock("narrow")
+        rule = self._sleep_rule()
+        # 1-2. contacts: broad phase when some block may have closed the skin since the
+        # last one, then the narrow phase: this step's contacts, continuing the histories
+        self._lifecycle.update(b, c, table, 0 if rule is None else rule.steps, clock)
+        blocks, contacts = b.arrays(), c.arrays()
+        sleep = self._sleep_limits(dt)      # scaled by the skin of the last listing
         # 3. contact laws
-        deepest = coulomb(c.a, c.b, c.normal, c.point, c.gap, c.length, c.material, c.un0, c.us,
-                          c.fn, c.fs, c.state, b.pos, b.vel, b.omega, b.inv_mass, b.radius, table,
-                          dt, self.viscous, self._force_c, self._ledger, self._quiet,
-                          WAKE_FACTOR * sleep_speed)
+        deepest = coulomb(contacts, blocks, table, dt, self.viscous, self._ledger,
+                          WAKE_FACTOR * sleep.speed)
         clock("law")
         # 4. sum forces onto blocks
-        gather_forces(c.a, c.b, c.point, self._force_c, b.pos, b.force, b.moment, self._load)
+        gather_forces(contacts, blocks)
         clock("sum")
-        # 5. integrate motion
+        # 5. external loads, and integrate motion
         ext_force, ext_moment = self._external_loads()
-        worst, applied, worst_asleep = integrate(
-            b.pos, b.vel, b.angle, b.omega, b.force, b.moment, ext_force, ext_moment, b.mass,
-            inv_mass, inv_inertia, b.reach, b.flags, self._load, self.gravity, dt, alpha,
-            self._ledger, self._quiet, sleep_force, sleep_speed, sleep_steps)
+        worst, applied, worst_asleep = integrate(blocks, ext_force, ext_moment, inv_mass,
+                                                 inv_inertia, self.gravity, dt, alpha,
+                                                 self._ledger, sleep)
         self._applied = applied
-        self._place_vertices()
+        self._lifecycle.place_vertices(b)
         self.time += dt
         self.step += 1
         b.flags &= ~int(BlockFlag.FRESH)
         clock("integrate")
         # 6. checks
+        self._check(dt, worst, applied, worst_asleep, deepest)
+        clock("checks")
+
+    def _check(self, dt, worst, applied, worst_asleep, deepest):
+        """The checks after a step: the static ratio, instability, the rollback state
+        and the histories."""
         self._ratio = max(worst, worst_asleep) / applied if applied > 0 else 0.0
         self._ratio_awake = worst / applied if applied > 0 else 0.0
         if not math.isfinite(worst):
@@ -868,7 +736,6 @@ class Model:
         for record in self._histories.values():
             if self.step % record.every == 0:
                 record.take(self)
-        clock("checks")
 
     @property
     def stage_times(self):
@@ -901,137 +768,6 @@ class Model:
             self._relax = None
         return b.ext_force + share * force, b.ext_moment + share * moment
 
-    def _edge_data(self):
-        """(own-frame directions, world directions, lengths) of the blocks' edges
-        (narrow.edge_frames), derived from the vertices when blocks were added or the
-        state was restored."""
-        b = self._blocks
-        if self._edges is None or len(self._edges[0]) != len(b.vert_local):
-            local, length = edge_frames(b.vert_start, b.vert_local, b.core_local)
-            self._edges = (local, np.empty_like(local), length)
-            self._place_vertices()
-        return self._edges
-
-    def _place_vertices(self):
-        """World vertices and edge directions where the blocks are now."""
-        b = self._blocks
-        local, world, _ = self._edge_data()
-        place_vertices(b.pos, b.angle, b.vert_local, b.core_local, b.vert_start, b.vert_world,
-                       b.core_world, local, world)
-
-    def _travel(self):
-        b = self._blocks
-        return max_travel(b.pos, b.angle, self._broad_pos, self._broad_angle, b.reach, b.flags)
-
-    def _broad_phase(self):
-        b = self._blocks
-        live = (b.flags & int(BlockFlag.REMOVED)) == 0
-        size = float(np.median(np.sqrt(b.area[live]))) if live.any() else 1.0
-        self._skin = SKIN_FRACTION * size
-        # blocks cut from one polygon touch with round-off gaps; this counts as touching
-        self._touch = max(OPENING_TOLERANCE, TOUCH_FRACTION * size)
-        update_bbox(b.vert_world, b.core_world, b.radius, b.vert_start, b.flags,
-                    0.5 * self._skin, b.bbox)
-        self._pairs = broad_phase(b.bbox, b.flags)
-        # corners close enough to touch before the next broad phase: those within the
-        # skin (blocks travel at most 0.375 skin each in the meantime)
-        _, edge_world, edge_length = self._edge_data()
-        self._candidates, self._groups = corner_candidates(
-            self._pairs, b.vert_start, b.core_world, edge_world, edge_length, b.convex, b.radius,
-            b.flags, b.bbox, self._skin)
-        self._relisted = True
-        self._broad_pos = b.pos.copy()
-        self._broad_angle = b.angle.copy()
-        self._broad_stale = False
-
-    def _narrow_phase(self, sleep_steps=0):
-        """This step's contacts; with sleeping on (sleep_steps > 0), the candidates of two
-        blocks that did not move keep last step's rows."""
-        b, c = self._blocks, self._contacts
-        tol = 0.25 * self._skin
-        codes, floats, near, changed_at = self._narrow_out
-        k = len(self._candidates)
-        # in place: the contacts are the rows of last step's narrow phase on these same
-        # candidates, so only the candidates whose codes change need redoing
-        in_place = self.REUSE_CONTACTS and not self._relisted and len(codes) == 2 * k
-        if not in_place and len(codes) != 2 * k:      # the candidates were listed anew
-            codes = np.empty(2 * k, dtype=np.int64)
-            floats = np.zeros((2 * k, 6))
-            near = np.empty(k, dtype=np.int64)
-            changed_at = np.empty(k, dtype=np.uint8)
-            self._narrow_out = (codes, floats, near, changed_at)
-        if in_place and self._row_of is None:          # a loaded checkpoint
-            self._row_of = slot_rows(c.slot, 2 * k)
-        _, edge_world, edge_length = self._edge_data()
-        changed = narrow_phase(self._candidates, self._groups, b.vert_start, b.core_world,
-                               b.vert_world, edge_world, edge_length, b.convex, b.corner_length,
-                               b.radius, b.flags, tol, codes, floats, near, changed_at,
-                               self._quiet, sleep_steps, not in_place,
-                               self._row_of if in_place else codes,     # (unread if not)
-                               c.normal, c.point, c.gap, c.length)
-        if not (in_place and self._patch(changed, tol)):
-            if in_place:        # the unchanged contacts' new geometry is in their rows
-                put_geometry(c.slot, c.normal, c.point, c.gap, c.length, changed_at, floats)
-            self._relist_contacts(tol)
-        if len(self._force_c) != self._contacts.n:
-            self._force_c = np.zeros((self._contacts.n, 2))
-
-    def _patch(self, changed, tol):
-        """Update the contacts of the candidates whose contacts changed in place (by the
-        rules of the full path; the others' geometry is new already): False when more
-        than PATCH_FRACTION of them did, for the parallel full path."""
-        if changed > PATCH_FRACTION * len(self._candidates):
-            return False
-        if changed:
-            b, c, table = self._blocks, self._contacts, self._table()
-            codes, floats, _, changed_at = self._narrow_out
-            ids = np.flatnonzero(changed_at)
-            n = -c.n
-            while n < 0:
-                r = c.room(-n)
-                n = patch_contacts(
-                    ids, changed_at, codes, floats, self._candidates, self._groups, b.joint,
-                    b.radius, tol, self._row_of, c.n, r["a"], r["b"], r["corner"],
-                    r["feature"], r["kind"], r["sub"], r["slot"], r["material"], r["normal"],
-                    r["point"], r["gap"], r["length"], r["un0"], r["us"], r["fn"], r["fs"],
-                    r["state"], b.flags, _bondable(table), self._touch,
-                    int(BlockFlag.FRESH), int(ContactState.OPEN), int(ContactState.BONDED))
-            c.keep(n)
-        return True
-
-    def _relist_contacts(self, tol):
-        """All contacts anew from the narrow phase's rows, each continuing the history of
-        the contact it was last step."""
-        b, old = self._blocks, self._contacts
-        codes, floats, _, _ = self._narrow_out
-        new = Contacts()
-        (new.a, new.b, new.corner, new.feature, new.kind, new.sub, new.slot, new.material,
-         new.normal, new.point, new.gap, new.length) = compact(codes, floats, self._candidates,
-                                                               b.joint)
-        new.n = len(new.a)
-        reach = b.radius[new.a] + b.radius[new.b] + tol
-        if self._relisted:        # new candidates: find each contact by its key
-            width = key_width(b.vert_start)
-            source = match_contacts(
-                contact_keys(old.a, old.b, old.corner, old.sub, b.vert_start, b.n, width),
-                old.feature, old.point,
-                contact_keys(new.a, new.b, new.corner, new.sub, b.vert_start, b.n, width),
-                new.feature, new.point, width, reach)
-            self._relisted = False
-        else:                     # same candidates: a contact keeps its slot
-            source = carry_slots(old.slot, old.feature, old.point, new.slot, new.feature,
-                                 new.point, self._groups, reach, len(codes))
-        for name in ("un0", "us", "fn", "fs"):
-            setattr(new, name, np.empty(new.n))
-        new.state = np.empty(new.n, dtype=np.int64)
-        table = self._table()
-        inherit(source, old.un0, old.us, old.fn, old.fs, old.state, new.a, new.b, new.gap,
-                new.material, b.flags, _bondable(table), self._touch,
-                int(BlockFlag.FRESH), int(ContactState.OPEN), int(ContactState.BONDED),
-                new.un0, new.us, new.fn, new.fs, new.state)
-        self._contacts = new
-        self._row_of = slot_rows(new.slot, len(codes))
-
     def _unstable(self, dt, why):
         """Stop a run that went unstable: name the step, the blocks and the likely cause,
         and roll the model back to its last good state."""
@@ -1050,11 +786,10 @@ class Model:
         self._ledger = self._good[4].copy()
         self._blocks.restore(blocks)
         self._contacts.restore(contacts)
-        self._force_c = np.zeros((self._contacts.n, 2))
-        self._broad_stale = True
-        self._quiet = np.zeros(self._blocks.n, dtype=np.int64)
-        self._edges = None
-        self._place_vertices()
+        self._contacts.force[:] = 0.0
+        self._blocks.quiet[:] = 0
+        self._lifecycle.shapes_changed(self._blocks.n)
+        self._lifecycle.place_vertices(self._blocks)
         raise InstabilityError(
             f"run went unstable at step {step}: {why}; blocks {bad.tolist()} (fastest "
             f"{np.max(speed):.3g} m/s){deep}.  Likely cause: a time step ({dt:.3g} s) too "
@@ -1066,10 +801,11 @@ class Model:
         """Energy the run made from nothing, as a fraction of the most energy in play so
         far (a running maximum, so a block at the top of its bounce still counts the
         energy it had at the bottom)."""
-        e = self.energy
-        slot = LEDGER.index("scale")
-        self._ledger[slot] = max(self._ledger[slot], self._energy_scale(e["kinetic"], e["strain"], e))
-        return e["balance"]
+        kinetic_energy, strain_energy = self._kinetic_and_strain()
+        balance = account(self._ledger, kinetic_energy, strain_energy, 0.0)["balance"]
+        self._ledger[Ledger.SCALE] = max(self._ledger[Ledger.SCALE],
+                                         in_play(self._ledger, kinetic_energy, strain_energy))
+        return balance
 
     # ---------------------------------------------------------------- results
     @property
@@ -1122,6 +858,29 @@ class Model:
         return (self._blocks.flags & int(BlockFlag.REMOVED)) != 0
 
     @property
+    def discs(self):
+        """bool[N]: which blocks are discs."""
+        return (self._blocks.flags & int(BlockFlag.DISC)) != 0
+
+    @property
+    def area(self):
+        """float64[N] (m^2): block areas."""
+        return _readonly(self._blocks.area)
+
+    @property
+    def radius(self):
+        """float64[N] (m): corner rounding radius of each block (a disc's radius)."""
+        return _readonly(self._blocks.radius)
+
+    @property
+    def outline_vertices(self):
+        """(start int64[N + 1], points float64[m, 2] (m)): every block's polygon where it is
+        now, block i's as points[start[i]:start[i + 1]] (a disc: its centre), for bulk
+        output (io, plot); read-only views."""
+        b = self._blocks
+        return _readonly(b.vert_start), _readonly(b.vert_world)
+
+    @property
     def ratio(self):
         """Unbalanced-force ratio of the last step: max |F_unbalanced| / mean applied."""
         return self._ratio
@@ -1147,8 +906,8 @@ class Model:
         contact forces and boundary loads, tension positive (stress.block_stress)."""
         b, c = self._blocks, self._contacts
         out = np.zeros((b.n, 3))
-        if c.n and len(self._force_c) == c.n:
-            block_stress(c.a, c.b, c.point, self._force_c, b.pos, b.area, out)
+        if c.n:
+            block_stress(c.a, c.b, c.point, c.force, b.pos, b.area, out)
         return out + b.ext_dipole / b.area[:, None]
 
     def write_vtu(self, path):
@@ -1158,15 +917,13 @@ class Model:
 
     def save(self, path):
         """Save a checkpoint (.npz) from which Model.load continues bit for bit; returns
-        the Path.  Histories keep their rows, not their functions (see io.save_model)."""
-        from .io import save_model  # io sits on top of model: imported when used
-        return save_model(self, path)
+        the Path.  Histories keep their rows, not their functions (see checkpoint)."""
+        return checkpoint.save(path, self.export_state())
 
     @classmethod
     def load(cls, path):
-        """The Model saved by save(path), ready to go on (see io.load_model)."""
-        from .io import load_model  # io sits on top of model: imported when used
-        return load_model(path)
+        """The Model saved by save(path), ready to go on (see checkpoint.load)."""
+        return cls.from_state(checkpoint.load(path), source=path)
 
     @property
     def energy(self):
@@ -1177,28 +934,15 @@ class Model:
         (tractions, relaxing excavations, moving fixed blocks), friction, damping
         (local), viscous (dashpots), bonds (released as bonds broke), excavated (taken
         out with removed blocks), reference (kinetic + strain at the start); and balance:
-        (kinetic + strain + everything dissipated - reference - work) / (the most energy in
-        play so far), which stays near zero (below 1 % in the verification cases).  Kinetic energy uses
-        the true masses: during a mass-scaled solve() the balance does not hold."""
-        kinetic, strain = self._kinetic_and_strain()
+        (kinetic + strain + everything dissipated - reference - work) / (the most energy
+        in play so far), which stays near zero (below 1 % in the verification cases).
+        Kinetic energy uses the true masses: during a mass-scaled solve() the balance
+        does not hold."""
+        kinetic_energy, strain_energy = self._kinetic_and_strain()
         b = self._blocks
         free = b.inv_mass > 0
-        out = {"kinetic": kinetic, "strain": strain,
-               "gravity": float(-np.sum(b.mass[free] * (b.pos[free] @ self.gravity)))}
-        out.update({name: float(v) for name, v in zip(LEDGER, self._ledger)})
-        work = out["gravity_work"] + out["boundary_work"]
-        lost = out["friction"] + out["damping"] + out["viscous"] + out["bonds"] + out["excavated"]
-        residual = kinetic + strain + lost - out["reference"] - work
-        scale = max(out.pop("scale"), self._energy_scale(kinetic, strain, out))
-        out["balance"] = residual / scale if scale > 0 else 0.0
-        return out
-
-    @staticmethod
-    def _energy_scale(kinetic, strain, ledger):
-        """The energy in play: reference, work and what is stored or was lost."""
-        return (abs(ledger["reference"]) + abs(ledger["gravity_work"]) + abs(ledger["boundary_work"])
-                + kinetic + strain + ledger["friction"] + ledger["damping"] + ledger["viscous"]
-                + ledger["bonds"] + ledger["excavated"])
+        potential = float(-np.sum(b.mass[free] * (b.pos[free] @ self.gravity)))
+        return account(self._ledger, kinetic_energy, strain_energy, potential)
 
     def _kinetic_and_strain(self, blocks=None, contacts=None):
         """Kinetic energy of the free blocks and strain energy of the contacts (J),
@@ -1207,24 +951,113 @@ class Model:
         free = b.inv_mass > 0
         if blocks is not None:
             free = free & blocks
-        kinetic = 0.5 * np.sum(b.mass[free] * np.sum(b.vel[free] ** 2, axis=1)) + 0.5 * np.sum(
-            b.inertia[free] * b.omega[free] ** 2)
         table = self._table()
         sel = slice(None) if contacts is None else contacts
-        kn = table[c.material[sel], 0] * c.length[sel]
-        ks = table[c.material[sel], 1] * c.length[sel]
-        strain = 0.5 * np.sum(c.fn[sel] ** 2 / kn) + 0.5 * np.sum(c.fs[sel] ** 2 / ks)
-        return float(kinetic), float(strain)
+        kn = table[c.material[sel], JointColumn.KN] * c.length[sel]
+        ks = table[c.material[sel], JointColumn.KS] * c.length[sel]
+        return (kinetic(b.mass, b.inertia, b.vel, b.omega, free),
+                strain(c.fn[sel], c.fs[sel], kn, ks))
 
     def _restart_ledger(self):
         self._ledger[:] = 0.0
-        self._ledger[LEDGER.index("reference")] = sum(self._kinetic_and_strain())
+        self._ledger[Ledger.REFERENCE] = sum(self._kinetic_and_strain())
 
+    # ---------------------------------------------------------------- checkpoints
+    # How export_state treats each attribute of a Model (vars(model)): a test fails when
+    # Model gains one that is not here, so a checkpoint can never silently drop state.
+    # Not saved: the rollback state (every entry point renews it), display and timing
+    # choices, and what is derived again (the joint table, the sleeping cap of a solve).
+    STATE_SAVED = ("gravity", "rounding", "joints", "damping", "viscous", "sleep", "time",
+                   "step", "_blocks", "_contacts", "_lifecycle", "_user_dt", "_ratio",
+                   "_applied", "_histories", "_insitu", "_relax", "_ledger")
+    STATE_SKIPPED = ("_good", "progress", "threads", "_stage_times", "_clock", "_table_key",
+                     "_table_cache", "_sleep_cap", "_ratio_awake")
 
-def _bondable(table):
-    """bool[materials]: joints with a bond to give an intact contact (cohesion or
-    tension in materials.JOINT_COLUMNS 3 and 4)."""
-    return (table[:, 3] > 0) | (table[:, 4] > 0)
+    def export_state(self):
+        """Everything this model needs to go on, as {"arrays": {name: ndarray},
+        "meta": {plain JSON values}}: what checkpoint.save writes."""
+        unknown = sorted(set(vars(self)) - set(self.STATE_SAVED) - set(self.STATE_SKIPPED))
+        if unknown:
+            raise BlockdemError(f"Model.export_state: this blockdem does not know how to save "
+                                f"Model attributes {unknown}; please report it")
+        arrays = {"gravity": self.gravity, "ledger": self._ledger, "time": np.float64(self.time),
+                  "step": np.int64(self.step), "damping": np.float64(self.damping),
+                  "viscous": np.float64(self.viscous), "ratio": np.float64(self._ratio),
+                  "applied": np.float64(self._applied)}
+        for part, state in (("blocks", self._blocks), ("contacts", self._contacts)):
+            arrays[f"{part}.n"] = np.int64(state.n)
+            arrays.update({f"{part}.{name}": getattr(state, name) for name in state.names()})
+        contacts = self._lifecycle.export()
+        for name in ("skin", "touch"):
+            arrays[f"lifecycle.{name}"] = np.float64(contacts.pop(name))
+        meta = {"lifecycle": {name: bool(contacts.pop(name)) for name in ("relisted", "stale")}}
+        arrays.update({f"lifecycle.{name}": value for name, value in contacts.items()})
+        for name, value in (("rounding", self.rounding), ("user_dt", self._user_dt)):
+            meta[name] = value is not None
+            if value is not None:
+                arrays[name] = np.float64(value)
+        meta["joints"] = [dataclasses.asdict(joint) for joint in self.joints]
+        rule = self._sleep_rule()
+        meta["sleep"] = None if rule is None else dataclasses.asdict(rule)
+        meta["insitu"] = self._insitu is not None
+        if self._insitu is not None:
+            arrays["insitu.stress"], arrays["insitu.gradient"], datum = self._insitu
+            arrays["insitu.datum"] = np.float64(datum)
+        meta["relax"] = self._relax is not None
+        if self._relax is not None:
+            arrays["relax.force"], arrays["relax.moment"], total, left = self._relax
+            arrays["relax.steps"] = np.array([total, left], dtype=np.int64)
+        meta["histories"] = []
+        for k, (key, record) in enumerate(self._histories.items()):
+            step, time_, value, scalar = record.export()
+            arrays.update({f"history{k}.step": step, f"history{k}.time": time_,
+                           f"history{k}.value": value})
+            meta["histories"].append({"name": record.name, "key": key, "every": record.every,
+                                      "scalar": scalar})
+        return {"arrays": arrays, "meta": meta}
+
+    @classmethod
+    def from_state(cls, state, source=None):
+        """The Model of export_state()'s dict, ready to go on (source: the file it came
+        from, named in errors)."""
+        data, meta = state["arrays"], state["meta"]
+        try:
+            joints = [Coulomb(**j) for j in meta["joints"]]
+            model = cls(gravity=data["gravity"], joint=joints[0])
+            model.joints = joints
+            for part, into in (("blocks", model._blocks), ("contacts", model._contacts)):
+                for name in into.names():
+                    setattr(into, name, data[f"{part}.{name}"])
+                into.n = int(data[f"{part}.n"])
+            model._ledger = data["ledger"]
+            model.time, model.step = float(data["time"]), int(data["step"])
+            model.damping, model.viscous = float(data["damping"]), float(data["viscous"])
+            model._ratio, model._applied = float(data["ratio"]), float(data["applied"])
+            model.rounding = float(data["rounding"]) if meta["rounding"] else None
+            model._user_dt = float(data["user_dt"]) if meta["user_dt"] else None
+            model.sleep = Sleep(**meta["sleep"]) if meta["sleep"] else None
+            contacts = {name: data[f"lifecycle.{name}"] for name in LIFECYCLE_SAVED}
+            contacts.update(meta["lifecycle"], skin=data["lifecycle.skin"],
+                            touch=data["lifecycle.touch"])
+            model._lifecycle.restore(contacts)
+            if meta["insitu"]:
+                model._insitu = (data["insitu.stress"], data["insitu.gradient"],
+                                 float(data["insitu.datum"]))
+            if meta["relax"]:
+                total, left = (int(s) for s in data["relax.steps"])
+                model._relax = [data["relax.force"], data["relax.moment"], total, left]
+            for k, h in enumerate(meta["histories"]):
+                step, time_, value = (data[f"history{k}.{part}"]
+                                      for part in ("step", "time", "value"))
+                rows = [(int(s), float(t), v if h["scalar"] else v.copy())
+                        for s, t, v in zip(step, time_, value)]
+                model._histories[h["key"]] = History.from_rows(h["name"], int(h["every"]), rows)
+        except KeyError as err:
+            where = "the state" if source is None else f"checkpoint {str(source)!r}"
+            raise BlockdemError(f"{where} lacks {err.args[0]!r}: the file is damaged or not a "
+                                f"blockdem checkpoint") from None
+        model._keep_good()
+        return model
 
 
 def _no_clock(stage):

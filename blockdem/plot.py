@@ -173,7 +173,7 @@ def _block_points(model, ax, ids, points):
     box = ax.get_window_extent()
     w, h = np.ptp(points, axis=0) + 1e-300
     metres_per_pixel = max(w / max(box.width, 1.0), h / max(box.height, 1.0))
-    size = float(np.median(np.sqrt(model._blocks.area[ids])))
+    size = float(np.median(np.sqrt(model.area[ids])))
     return size / metres_per_pixel * 72.0 / ax.get_figure().dpi
 
 
@@ -200,7 +200,7 @@ def _draw_displacements(model, ax, free, scale):
     if dmax == 0.0:
         return [Line2D([], [], linestyle="none", label="no displacement yet")]
     if scale is None:
-        area = model._blocks.area[free]
+        area = model.area[free]
         scale = ARROW_FRACTION * float(np.median(np.sqrt(area))) / dmax
     elif not (np.isfinite(scale) and scale > 0):
         raise BlockdemError(f"plot: scale = {scale!r} must be a magnification > 0")

@@ -14,10 +14,9 @@ Sign convention, used everywhere in blockdem:
 """
 
 import enum
+from collections import namedtuple
 
 import numpy as np
-
-from .errors import GeometryError
 
 
 class BlockFlag(enum.IntFlag):
@@ -61,6 +60,9 @@ class Blocks:
     pos0: float64[n, 2] (m) centroid when added, for displacements
     area: float64[n] (m^2)              perimeter: float64[n] (m)
     reach: float64[n] (m) farthest surface point from the centroid
+    load: float64[n] (N) sum of the contact force magnitudes on the block, the scale of
+        its applied force in the static ratio
+    quiet: int64[n] quiet steps in a row (integrate.Sleep): asleep once >= Sleep.steps
     bbox: float64[n, 4] (m) xmin, ymin, xmax, ymax
     vert_start: int64[n + 1]            vertices of block i: vert_start[i]:vert_start[i+1]
     vert_local, core_local: float64[m, 2] (m) polygon and rounded-core vertices about the
@@ -93,6 +95,8 @@ class Blocks:
         self.area = np.zeros(0)
         self.perimeter = np.zeros(0)
         self.reach = np.zeros(0)
+        self.load = np.zeros(0)
+        self.quiet = np.zeros(0, dtype=np.int64)
         self.bbox = np.zeros((0, 4))
         self.vert_start = np.zeros(1, dtype=np.int64)
         self.vert_local = np.zeros((0, 2))
@@ -102,8 +106,9 @@ class Blocks:
         self.corner_length = np.zeros(0)
         self.convex = np.zeros(0, dtype=np.bool_)
 
-    PER_BLOCK = ("angle", "omega", "moment", "ext_moment", "mass", "inertia", "inv_mass", "inv_inertia",
-                 "radius", "flags", "joint", "area", "perimeter", "reach")
+    PER_BLOCK = ("angle", "omega", "moment", "ext_moment", "mass", "inertia", "inv_mass",
+                 "inv_inertia", "radius", "flags", "joint", "area", "perimeter", "reach", "load",
+                 "quiet")
     PER_VERTEX = ("vert_local", "core_local", "vert_world", "core_world", "corner_length",
                   "convex")
 
@@ -140,6 +145,16 @@ class Blocks:
     def names(self):
         return self.ARRAYS2 + self.PER_BLOCK + self.PER_VERTEX + ("vert_start",)
 
+    def arrays(self):
+        """The arrays a step reads and writes, as one BlockArrays bundle for the kernels."""
+        return BlockArrays(*(getattr(self, name) for name in BlockArrays._fields))
+
+    def geometry(self, edge_world, edge_length):
+        """The vertex arrays of the narrow phase, with the edges where the blocks are now
+        (edge_world: float64[m, 2] unit directions, edge_length: float64[m], m)."""
+        return BlockGeometry(self.vert_start, self.vert_world, self.core_world, self.convex,
+                             self.corner_length, edge_world, edge_length)
+
 
 class Contacts:
     """Contact arrays, one row per live contact (n rows).
@@ -156,9 +171,10 @@ class Contacts:
     us: float64[n] (m)                 accumulated shear displacement
     fn, fs: float64[n] (N)             normal (compression +) and shear force
     state: int64[n] ContactState bits
+    force: float64[n, 2] (N)           total force on block a (springs and dashpots)
     """
 
-    FIELDS2 = ("normal", "point")
+    FIELDS2 = ("normal", "point", "force")
     FIELDS1 = ("a", "b", "corner", "feature", "kind", "sub", "slot", "material", "gap",
                "length", "un0", "us", "fn", "fs", "state")
     INTS = ("a", "b", "corner", "feature", "kind", "sub", "slot", "material", "state")
@@ -174,23 +190,39 @@ class Contacts:
     def names(self):
         return self.FIELDS2 + self.FIELDS1
 
+    def arrays(self):
+        """All contact arrays as one ContactArrays bundle for the kernels."""
+        return ContactArrays(*(getattr(self, name) for name in ContactArrays._fields))
+
+    def set_rows(self, rows):
+        """Replace every array by those of `rows` (a dict name -> array, all names);
+        arrays not given (force) start at zero."""
+        n = len(rows["a"])
+        for name in self.names():
+            value = rows.get(name)
+            if value is None:
+                value = np.zeros((n,) + getattr(self, name).shape[1:])
+            setattr(self, name, value)
+        self.n = n
+
     def room(self, n):
-        """Buffers (dict name -> array) of at least n rows that begin with the contacts,
+        """Buffers (a ContactArrays bundle) of at least n rows that begin with the contacts,
         so they can be updated in place and then cut to length with `keep`.  Reused
         while the arrays are the ones `keep` set; otherwise, or when short, new ones
         with a quarter to spare."""
         names = self.names()
         if self._room is not None:
             buffers, views = self._room
-            if (len(buffers["a"]) >= n
+            if (len(buffers.a) >= n
                     and all(getattr(self, name) is views[name] for name in names)):
                 return buffers
         size = max(n, self.n + self.n // 4 + 16)
-        buffers = {}
+        spare = {}
         for name in names:
             now = getattr(self, name)
-            buffers[name] = np.empty((size,) + now.shape[1:], dtype=now.dtype)
-            buffers[name][:self.n] = now
+            spare[name] = np.empty((size,) + now.shape[1:], dtype=now.dtype)
+            spare[name][:self.n] = now
+        buffers = ContactArrays(**spare)
         self._room = (buffers, {name: getattr(self, name) for name in names})
         return buffers
 
@@ -198,7 +230,7 @@ class Contacts:
         """The first n rows of the buffers of `room` are the contacts."""
         buffers, views = self._room
         for name in self.names():
-            views[name] = buffers[name][:n]
+            views[name] = getattr(buffers, name)[:n]
             setattr(self, name, views[name])
         self.n = n
 
@@ -236,76 +268,16 @@ def _snapshot(state, names, into, shared=()):
     return snap
 
 
-# corner rounding of a block when the model gives none: this fraction of sqrt(its area)
-AUTO_ROUNDING = 0.02
-
-
-def polygon_rows(polygons, density, rounding, joint, fixed):
-    """Rows for Blocks.append from validated CCW polygons (float64[k, 2] each).
-
-    density: kg/m^3; rounding: corner radius (m), or None for 2% of the block's
-    size (sqrt of its area); either is capped so every edge keeps a straight part.
-    All polygons go through one compiled pass (geometry.polygon_properties), the same
-    arithmetic as the one-polygon functions.
-    """
-    from .geometry import mass_properties, max_rounding, polygon_properties, rounded_core
-
-    k = len(polygons)
-    counts = np.fromiter((len(v) for v in polygons), dtype=np.int64, count=k)
-    start = np.zeros(k + 1, dtype=np.int64)
-    np.cumsum(counts, out=start[1:])
-    m = int(start[-1])
-    vert = (np.ascontiguousarray(np.concatenate(polygons), dtype=np.float64) if k
-            else np.zeros((0, 2)))
-    mass, inertia, area, radius, perimeter, reach = (np.empty(k) for _ in range(6))
-    centroid = np.empty((k, 2))
-    local, core = np.empty((m, 2)), np.empty((m, 2))
-    convex, corner_length = np.empty(m, dtype=np.bool_), np.empty(m)
-    work = np.empty((7, int(counts.max()) if k else 0))
-    status = polygon_properties(vert, start, float(density),
-                                AUTO_ROUNDING if rounding is None else float(rounding),
-                                rounding is None, mass, centroid, inertia, area, radius,
-                                perimeter, reach, local, core, convex, corner_length, work)
-    bad = np.flatnonzero(status)
-    if bad.size:
-        # the one-polygon functions raise their own error for it
-        v = polygons[bad[0]]
-        mass_properties(v, density)
-        rounded_core(v, radius[bad[0]])
-        raise GeometryError(f"block {bad[0]} of {k}: no mass properties or rounded core "
-                            f"(max_rounding {max_rounding(v):g} m)")
-    flags = BlockFlag.FRESH | (BlockFlag.FIXED if fixed else 0)
-    return _rows(centroid, mass, inertia, area, radius, perimeter, reach, int(flags), joint,
-                 fixed, counts, local, core, convex, corner_length)
-
-
-def disc_rows(centres, radii, density, joint, fixed):
-    """Rows for Blocks.append of discs: one core point, rounding = radius; contacts of a
-    disc carry its radius as contact length, so kn * r is the disc's spring (N/m)."""
-    c = np.asarray(centres, dtype=float).reshape(-1, 2)
-    r = np.asarray(radii, dtype=float).reshape(-1)
-    k = len(r)
-    mass = density * np.pi * r * r
-    zero = np.zeros((k, 2))
-    flags = BlockFlag.FRESH | BlockFlag.DISC | (BlockFlag.FIXED if fixed else 0)
-    return _rows(c, mass, 0.5 * mass * r * r, np.pi * r * r, r, 2 * np.pi * r, r, int(flags),
-                 joint, fixed, np.ones(k, dtype=np.int64), zero, zero, np.ones(k, dtype=np.bool_),
-                 r.copy())
-
-
-def _rows(centroid, mass, inertia, area, radius, perimeter, reach, flags, joint, fixed, counts,
-          local, core, convex, corner_length):
-    """The dict Blocks.append takes: k blocks at rest at their centroids (per-block
-    arrays of k, per-vertex arrays of sum(counts), vertices about the centroid)."""
-    k = len(mass)
-    at = np.repeat(centroid, counts, axis=0)
-    return dict(pos=centroid.copy(), vel=np.zeros((k, 2)), force=np.zeros((k, 2)),
-                ext_force=np.zeros((k, 2)), ext_dipole=np.zeros((k, 3)), pos0=centroid.copy(),
-                bbox=np.zeros((k, 4)), angle=np.zeros(k), omega=np.zeros(k), moment=np.zeros(k),
-                ext_moment=np.zeros(k), mass=mass, inertia=inertia,
-                inv_mass=np.zeros(k) if fixed else 1.0 / mass,
-                inv_inertia=np.zeros(k) if fixed else 1.0 / inertia, radius=radius,
-                flags=np.full(k, flags, dtype=np.int64), joint=np.full(k, joint, dtype=np.int64),
-                area=area, perimeter=perimeter, reach=reach, vert_local=local, core_local=core,
-                vert_world=local + at, core_world=core + at, convex=convex,
-                corner_length=corner_length, vertex_count=counts)
+# The bundles the kernels take: named tuples of the arrays above, so an argument in the
+# wrong place fails by name instead of passing silently.  Plain namedtuples, since
+# numba caches functions of them (its structref types it does not).  A kernel takes
+# its fields one name a line (`pos = blocks.pos`): inside a parallel loop, numba loses
+# the writes to fields unpacked as a tuple (`pos, vel = blocks.pos, blocks.vel`) or
+# read through the bundle (`blocks.pos[i] = ...`).
+BlockArrays = namedtuple("BlockArrays", (
+    "pos", "vel", "angle", "omega", "force", "moment", "load", "quiet", "flags", "mass",
+    "inv_mass", "inv_inertia", "reach", "radius", "joint"))
+BlockGeometry = namedtuple("BlockGeometry", (
+    "vert_start", "vert_world", "core_world", "convex", "corner_length", "edge_world",
+    "edge_length"))
+ContactArrays = namedtuple("ContactArrays", Contacts.FIELDS2 + Contacts.FIELDS1)

@@ -1,4 +1,4 @@
-"""Block rows built in one compiled pass (state.polygon_rows, geometry.polygon_properties)
+"""Block rows built in one compiled pass (block_rows.polygon_rows, geometry.polygon_properties)
 against the one-polygon geometry functions they replace.
 
 Bound: every row agrees with the reference to 1e-12 relative, |new - ref| <=
@@ -16,7 +16,8 @@ import pytest
 import blockdem as bd
 from blockdem.geometry import (as_polygon, convex_corners, mass_properties, max_rounding,
                                rounded_core)
-from blockdem.state import BlockFlag, Blocks, disc_rows, polygon_rows
+from blockdem.block_rows import disc_rows, polygon_rows
+from blockdem.state import BlockFlag, Blocks
 
 REL = 1e-12
 NAMES = Blocks.ARRAYS2 + Blocks.PER_BLOCK + Blocks.PER_VERTEX + ("vertex_count",)
@@ -57,8 +58,8 @@ def _reference_block(rows, centroid, mass, inertia, area, r, joint, fixed, disc,
                omega=[0.0], moment=[0.0], ext_moment=[0.0], mass=[mass], inertia=[inertia],
                inv_mass=[0.0 if fixed else 1.0 / mass],
                inv_inertia=[0.0 if fixed else 1.0 / inertia], radius=[r], flags=[int(flags)],
-               joint=[joint], area=[area], perimeter=[perimeter], reach=[reach + r],
-               vert_local=list(local), core_local=list(core), vert_world=list(local + centroid),
+               joint=[joint], area=[area], perimeter=[perimeter], reach=[reach + r], load=[0.0],
+               quiet=[0], vert_local=list(local), core_local=list(core), vert_world=list(local + centroid),
                core_world=list(np.asarray(core) + centroid), convex=list(convex),
                corner_length=list(corner_length), vertex_count=[len(local)])
     for name, value in one.items():

@@ -8,9 +8,21 @@ import numpy as np
 import pytest
 
 import blockdem as bd
-from blockdem.io import (CHECKPOINT_FORMAT, CHECKPOINT_SAVED, CHECKPOINT_SKIPPED,
-                         checkpoint_info, load_model, save_model)
+from pathlib import Path
+
+from blockdem import checkpoint
+from blockdem.checkpoint import FORMAT as CHECKPOINT_FORMAT
 from blockdem.state import Blocks, Contacts
+
+DATA = Path(__file__).parent / "data"
+
+
+def save_model(model, path):
+    return model.save(path)
+
+
+def load_model(path):
+    return bd.Model.load(path)
 
 K, N = 120, 180        # steps before and after the checkpoint
 
@@ -50,56 +62,50 @@ def assert_identical(a, b):
     np.testing.assert_array_equal(ca.fn, cb.fn)
     np.testing.assert_array_equal(ca.fs, cb.fs)
     np.testing.assert_array_equal(ca.state, cb.state)
-    for name in a._blocks.names():
-        assert np.array_equal(getattr(a._blocks, name), getattr(b._blocks, name)), name
-    for name in a._contacts.names():
-        assert np.array_equal(getattr(a._contacts, name), getattr(b._contacts, name)), name
+    x, y = a.export_state()["arrays"], b.export_state()["arrays"]
+    for name in x:
+        if name.startswith(("blocks.", "contacts.")):
+            assert np.array_equal(x[name], y[name]), name
     assert (a.time, a.step) == (b.time, b.step)
 
 
 def assert_same_state(a, b):
-    """Every saved attribute of two models equal (arrays exactly, dtype included)."""
-    for name in CHECKPOINT_SAVED:
-        if not hasattr(a, name):
-            continue
-        x, y = getattr(a, name), getattr(b, name)
-        if name in ("_blocks", "_contacts"):
-            assert x.n == y.n
-            for field in x.names():
-                u, v = getattr(x, field), getattr(y, field)
-                assert u.dtype == v.dtype and np.array_equal(u, v), f"{name}.{field}"
-        elif name == "_histories":
-            assert list(x) == list(y)
-            for key in x:
-                assert x[key].every == y[key].every and len(x[key]) == len(y[key])
-                np.testing.assert_array_equal(x[key].step, y[key].step)
-                np.testing.assert_array_equal(x[key].time, y[key].time)
-                np.testing.assert_array_equal(x[key].value, y[key].value)
-        elif name == "_narrow_out":      # codes and floats; the rest is scratch
-            for u, v in zip(x[:2], y[:2]):
-                assert u.dtype == v.dtype and np.array_equal(u, v), name
-        elif name in ("_insitu", "_relax"):
-            assert (x is None) == (y is None), name
-            if x is not None:
-                assert len(x) == len(y)
-                for u, v in zip(x, y):
-                    assert np.array_equal(u, v), name
-        elif isinstance(x, np.ndarray):
-            assert x.dtype == y.dtype and np.array_equal(x, y), name
-        else:
-            assert x == y and type(x) is type(y), name
+    """Everything two models export equal (arrays exactly, dtype included)."""
+    x, y = a.export_state(), b.export_state()
+    assert x["meta"] == y["meta"]
+    assert set(x["arrays"]) == set(y["arrays"])
+    for name, u in x["arrays"].items():
+        v = y["arrays"][name]
+        assert u.dtype == v.dtype and np.array_equal(u, v), name
 
 
 def test_every_model_attribute_is_known():
     """Fails when Model (or Blocks, Contacts) gains state a checkpoint does not keep."""
     model = jointed()
     model.cycle(5)
-    known = set(CHECKPOINT_SAVED) | set(CHECKPOINT_SKIPPED)
+    known = set(bd.Model.STATE_SAVED) | set(bd.Model.STATE_SKIPPED)
     assert set(vars(model)) <= known, sorted(set(vars(model)) - known)
-    assert not set(CHECKPOINT_SAVED) & set(CHECKPOINT_SKIPPED)
-    assert set(vars(model._blocks)) == set(Blocks().names()) | {"n"}
-    # _room: spare capacity for patching in place, whose live rows are the arrays
-    assert set(vars(model._contacts)) == set(Contacts().names()) | {"n", "_room"}
+    assert not set(bd.Model.STATE_SAVED) & set(bd.Model.STATE_SKIPPED)
+    arrays = model.export_state()["arrays"]
+    assert {f"blocks.{name}" for name in Blocks().names()} <= set(arrays)
+    assert {f"contacts.{name}" for name in Contacts().names()} <= set(arrays)
+
+
+def test_format_1_checkpoint_goes_on_as_it_would_have():
+    """A checkpoint of format 1 (the contact pipeline's buffers kept as Model
+    attributes), written by blockdem 0.1.0 before the lifecycle had a module of its own
+    after 120 steps, loads and runs 180 more steps to the state that blockdem reached
+    without stopping (stored beside it): positions within 1e-12 m, the same contacts."""
+    loaded = load_model(DATA / "format1.npz")
+    assert checkpoint.info(DATA / "format1.npz")["format_version"] == 1
+    loaded.histories["disc y"].fn = lambda m: m.position[-1, 1]
+    loaded.cycle(180)
+    with np.load(DATA / "format1_after.npz") as after:
+        assert loaded.step == int(after["step"])
+        assert np.abs(loaded.position - after["position"]).max() < 1e-12
+        assert np.abs(loaded.angle - after["angle"]).max() < 1e-12
+        assert len(loaded.contacts) == len(after["fn"])
+    assert len(loaded.histories["disc y"]) == 30
 
 
 def test_unknown_attribute_refused(tmp_path):
@@ -145,7 +151,7 @@ def test_continue_after_excavation_with_relaxation(tmp_path):
             model.excavate(bd.box(1.5, 2.0, 2.5, 3.0), fraction=0.3, relax=200)
         model.cycle(K)
         if stop is not None:
-            assert model._relax is not None
+            assert model.export_state()["meta"]["relax"]
             save_model(model, stop)
             model = load_model(stop)
         model.cycle(N)
@@ -165,7 +171,8 @@ def test_continue_with_insitu_and_traction(tmp_path):
     model.cycle(K)
     save_model(model, tmp_path / "insitu.npz")
     loaded = load_model(tmp_path / "insitu.npz")
-    assert loaded._insitu is not None and np.abs(loaded._blocks.ext_force).max() > 0
+    state = loaded.export_state()
+    assert state["meta"]["insitu"] and np.abs(state["arrays"]["blocks.ext_force"]).max() > 0
     loaded.cycle(N)
     assert_identical(loaded, reference)
     # a boundary set after loading takes the in situ field from the checkpoint
@@ -284,7 +291,7 @@ def test_info(tmp_path):
     model.cycle(20)
     model.remove([1])
     path = save_model(model, tmp_path / "run.npz")
-    info = checkpoint_info(path)
+    info = checkpoint.info(path)
     assert info["format_version"] == CHECKPOINT_FORMAT and info["step"] == 20
     assert info["time"] == model.time
     assert info["blocks"] == model.n_blocks
@@ -295,8 +302,6 @@ def test_info(tmp_path):
 
 
 def test_model_methods(tmp_path):
-    if not hasattr(bd.Model, "save"):
-        pytest.skip("Model.save / Model.load not pasted into model.py yet")
     model = jointed()
     model.cycle(K)
     model.save(tmp_path / "run.npz")

@@ -12,8 +12,6 @@ import pytest
 import blockdem as bd
 import blockdem.cli as cli
 from blockdem.cli import main
-from blockdem.io import save_model
-
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -71,12 +69,11 @@ def test_run_a_model_script(tmp_path, capsys):
     script.write_text(textwrap.dedent("""
         import sys
         import blockdem as bd
-        from blockdem.io import save_model
         model = bd.Model()
         model.add_block([(-1, -1), (3, -1), (3, 0), (-1, 0)], fixed=True)
         model.add_block([(0, 0), (1, 0), (1, 1), (0, 1)])
         model.cycle(int(sys.argv[2]))
-        save_model(model, sys.argv[1])
+        model.save(sys.argv[1])
     """))
     path = tmp_path / "run.npz"
     assert main(["run", str(script), str(path), "25"]) == 0
@@ -93,10 +90,10 @@ def test_info(tmp_path, capsys):
     model.history("disc y", lambda m: m.position[-1, 1], every=10)
     model.cycle(40)
     model.remove([1])
-    path = save_model(model, tmp_path / "run.npz")
+    path = model.save(tmp_path / "run.npz")
     assert main(["info", str(path)]) == 0
     out = capsys.readouterr().out
-    for line in ("format version  1", "step            40",
+    for line in ("format version  2", "step            40",
                  "blocks          4 (3 live, 1 removed, 1 fixed, 1 discs)",
                  f"contacts        {len(model.contacts)}", "joints          1",
                  "histories       1", "disc y: 4 rows"):

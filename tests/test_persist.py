@@ -7,9 +7,15 @@ the other edge every few steps."""
 import numpy as np
 import pytest
 
+from blockdem.contact.narrow import NarrowRows
 from blockdem.contact.persist import (carry_slots, compact, contact_keys, inherit, key_width,
                                       match_contacts, patch_contacts, slot_rows)
-from blockdem.state import Contacts
+from blockdem.state import BlockArrays, BlockFlag, Contacts
+
+FRESH = int(BlockFlag.FRESH)
+# The law writes every contact's force before anything reads it; the lifecycle leaves
+# the rows it moves or adds to it.
+GEOMETRY_AND_HISTORY = tuple(name for name in Contacts().names() if name != "force")
 
 
 def test_carry_slots_follows_the_feature_when_sub_rows_swap():
@@ -47,9 +53,9 @@ def _sliding_scene(monkeypatch, reuse):
     """Jointed blocks on a base under tilted gravity, a disc dropped on them: blocks
     slide, open and close."""
     import blockdem as bd
-    from blockdem.model import Model
+    from blockdem.contact.lifecycle import ContactLifecycle
 
-    monkeypatch.setattr(Model, "REUSE_CONTACTS", reuse)
+    monkeypatch.setattr(ContactLifecycle, "REUSE_CONTACTS", reuse)
     model = bd.Model(gravity=(2.0, -9.81), joint=bd.Coulomb(kn=1e9, ks=1e8, friction=25.0))
     model.add_block([(-1, -1), (6, -1), (6, 0), (-1, 0)], fixed=True)
     model.add_blocks(bd.cut(bd.box(0, 0, 4, 3), [bd.JointSet(dip=30, spacing=1.0),
@@ -60,7 +66,7 @@ def _sliding_scene(monkeypatch, reuse):
 
 def _by_slot(contacts):
     order = np.argsort(contacts.slot)
-    return {name: getattr(contacts, name)[order] for name in contacts.names()}
+    return {name: getattr(contacts, name)[order] for name in GEOMETRY_AND_HISTORY}
 
 
 @pytest.mark.parametrize("fraction", [0.25, 0.0])
@@ -72,34 +78,34 @@ def test_contacts_patched_in_place_are_those_of_a_full_relisting(monkeypatch, fr
     compacts anew after the narrow phase refreshed the unchanged rows in place."""
     import copy
 
-    from blockdem import model as model_module
-    from blockdem.model import Model
+    from blockdem.contact import lifecycle
+    from blockdem.contact.lifecycle import ContactLifecycle
 
-    monkeypatch.setattr(model_module, "PATCH_FRACTION", fraction)
+    monkeypatch.setattr(lifecycle, "PATCH_FRACTION", fraction)
     model = _sliding_scene(monkeypatch, True)
     model.cycle(1)
-    real = Model._narrow_phase
+    real = ContactLifecycle.narrow
     seen = {"patched": 0, "fewer": 0, "more": 0}
 
-    def checked(self, sleep_steps=0):
-        twin = copy.deepcopy(self)
+    def checked(self, blocks, contacts, table, sleep_steps=0):
+        twin, twin_contacts = copy.deepcopy((self, contacts))
         twin.REUSE_CONTACTS = False
-        before, relisted = self._contacts.n, self._relisted
-        real(self, sleep_steps)
-        real(twin, sleep_steps)
-        changed = int(self._narrow_out[3].sum())
+        before, relisted = contacts.n, self.relisted
+        real(self, blocks, contacts, table, sleep_steps)
+        real(twin, blocks, twin_contacts, table, sleep_steps)
+        changed = int(self.out.changed_at.sum())
         if changed and not relisted:          # contacts changed between two broad phases
             seen["patched"] += 1
-            seen["fewer"] += self._contacts.n < before
-            seen["more"] += self._contacts.n > before
-        mine, full = _by_slot(self._contacts), _by_slot(twin._contacts)
+            seen["fewer"] += contacts.n < before
+            seen["more"] += contacts.n > before
+        mine, full = _by_slot(contacts), _by_slot(twin_contacts)
         for name in mine:
-            assert np.array_equal(mine[name], full[name]), (self.step, name)
-        row_of = np.full(len(self._narrow_out[0]), -1)
-        row_of[self._contacts.slot] = np.arange(self._contacts.n)
-        assert np.array_equal(self._row_of, row_of)
+            assert np.array_equal(mine[name], full[name]), (name, contacts.n)
+        row_of = np.full(len(self.out.codes), -1)
+        row_of[contacts.slot] = np.arange(contacts.n)
+        assert np.array_equal(self.row_of, row_of)
 
-    monkeypatch.setattr(Model, "_narrow_phase", checked)
+    monkeypatch.setattr(ContactLifecycle, "narrow", checked)
     model.cycle(STEPS)
     # contacts changed, and their number both fell and grew
     assert seen["patched"] > 20 and seen["fewer"] > 0 and seen["more"] > 0, seen
@@ -118,6 +124,7 @@ def test_patched_contacts_run_as_the_full_relisting(monkeypatch):
     assert np.abs(fast.position - slow.position).max() < 1e-9
     assert np.abs(fast.angle - slow.angle).max() < 1e-9
     mine, full = _by_slot(fast._contacts), _by_slot(slow._contacts)
+    assert len(fast.contacts) == len(slow.contacts)
     assert np.array_equal(mine["slot"], full["slot"])
     assert np.array_equal(mine["state"], full["state"])
     assert np.allclose(mine["fn"], full["fn"], rtol=1e-6, atol=1e-6 * np.abs(full["fn"]).max())
@@ -125,22 +132,31 @@ def test_patched_contacts_run_as_the_full_relisting(monkeypatch):
 
 
 def _contacts_of(codes, floats, candidates, joint):
+    names = ("a", "b", "corner", "feature", "kind", "sub", "slot", "material", "normal",
+             "point", "gap", "length")
+    rows = dict(zip(names, compact(codes, floats, candidates, joint)))
+    n = len(rows["a"])
+    rows.update({name: np.zeros(n) for name in ("un0", "us", "fn", "fs")},
+                state=np.zeros(n, dtype=np.int64))
     c = Contacts()
-    (c.a, c.b, c.corner, c.feature, c.kind, c.sub, c.slot, c.material, c.normal, c.point,
-     c.gap, c.length) = compact(codes, floats, candidates, joint)
-    c.n = len(c.a)
+    c.set_rows(rows)
     return c
+
+
+def _blocks(joint, radius, flags):
+    """A BlockArrays bundle with the arrays patch_contacts reads (the rest empty)."""
+    n = len(joint)
+    empty = {name: np.zeros(n) for name in BlockArrays._fields}
+    empty.update(joint=joint, radius=radius, flags=flags)
+    return BlockArrays(**empty)
 
 
 def _patch(changed_at, codes, floats, candidates, groups, joint, radius, tol, row_of, n, r,
            flags, bondable, touch):
-    """patch_contacts on the arrays r (dict name -> array); FRESH = 16, OPEN = 2,
-    BONDED = 1 as the synthetic flags."""
-    return patch_contacts(np.flatnonzero(changed_at), changed_at, codes, floats, candidates,
-                          groups, joint, radius, tol, row_of, n, r["a"], r["b"], r["corner"],
-                          r["feature"], r["kind"], r["sub"], r["slot"], r["material"],
-                          r["normal"], r["point"], r["gap"], r["length"], r["un0"], r["us"],
-                          r["fn"], r["fs"], r["state"], flags, bondable, touch, 16, 2, 1)
+    """patch_contacts on the arrays r (a ContactArrays bundle)."""
+    out = NarrowRows(codes, floats, np.zeros(len(candidates), dtype=np.int64), changed_at)
+    return patch_contacts(np.flatnonzero(changed_at), out, candidates, groups,
+                          _blocks(joint, radius, flags), tol, row_of, n, r, bondable, touch)
 
 
 def test_patch_contacts_gives_the_rows_of_compact_carry_slots_and_inherit():
@@ -151,7 +167,7 @@ def test_patch_contacts_gives_the_rows_of_compact_carry_slots_and_inherit():
     n_blocks, k = 30, 240
     joint = rng.integers(0, 2, n_blocks)
     radius = rng.uniform(0.01, 0.02, n_blocks)
-    flags = np.where(rng.random(n_blocks) < 0.2, 16, 0).astype(np.int64)   # 16: FRESH
+    flags = np.where(rng.random(n_blocks) < 0.2, FRESH, 0).astype(np.int64)
     bondable = np.array([False, True])
     # pairs of 1 to 4 candidates, both ways round
     candidates, groups, q = [], [], 0
@@ -187,17 +203,12 @@ def test_patch_contacts_gives_the_rows_of_compact_carry_slots_and_inherit():
         reach = radius[new.a] + radius[new.b] + tol
         source = carry_slots(old.slot, old.feature, old.point, new.slot, new.feature, new.point,
                              groups, reach, 2 * k)
-        for name in ("un0", "us", "fn", "fs"):
-            setattr(new, name, np.empty(new.n))
-        new.state = np.empty(new.n, dtype=np.int64)
-        inherit(source, old.un0, old.us, old.fn, old.fs, old.state, new.a, new.b, new.gap,
-                new.material, flags, bondable, touch, 16, 2, 1, new.un0, new.us, new.fn,
-                new.fs, new.state)
+        inherit(source, old.arrays(), new.arrays(), flags, bondable, touch)
         row_of = slot_rows(old.slot, 2 * k)
         if new.n > old.n:
             # arrays without room for the added rows: refused, nothing changed
             before = old.snapshot()
-            short = {name: getattr(old, name) for name in old.names()}
+            short = old.arrays()
             assert _patch(changed_at, new_codes, new_floats, candidates, groups, joint, radius,
                           tol, row_of, old.n, short, flags, bondable, touch) == -new.n
             for name, value in before.items():

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 import blockdem as bd
-from blockdem.io import load_model, save_model
 
 G = 9.81
 
@@ -152,10 +151,10 @@ def test_damped_cycling_puts_a_settled_wall_to_sleep_without_moving_it():
 def test_sleeping_blocks_skip_their_narrow_phase():
     """Once all sleep, the narrow phase rows are not rewritten (the speed-up)."""
     model = settled_stack()
-    codes, floats, _, _ = model._narrow_out
-    codes[:] = -7                                    # rows a skip would leave alone
-    model._narrow_phase(model._sleep_rule().steps)
-    assert (codes == -7).all()
+    lifecycle = model._lifecycle
+    lifecycle.out.codes[:] = -7                      # rows a skip would leave alone
+    lifecycle.narrow(model._blocks, model._contacts, model._table(), model.sleep.steps)
+    assert (lifecycle.out.codes == -7).all()
 
 
 def test_checkpoint_with_sleeping_goes_on_bit_identically(tmp_path):
@@ -166,8 +165,8 @@ def test_checkpoint_with_sleeping_goes_on_bit_identically(tmp_path):
             model.damping = 0.8
             model.cycle(1500)
     assert one.asleep.any()
-    save_model(one, tmp_path / "c.npz")
-    back = load_model(tmp_path / "c.npz")
+    one.save(tmp_path / "c.npz")
+    back = bd.Model.load(tmp_path / "c.npz")
     assert back.sleep == one.sleep
     np.testing.assert_array_equal(back.asleep, one.asleep)
     back.cycle(300)

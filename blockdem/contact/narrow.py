@@ -13,6 +13,8 @@ radius.  An edge against an edge is two corner-edge contacts, one at each end of
 shared segment, each carrying half its length.
 """
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit, prange
 
@@ -29,6 +31,17 @@ END_TOLERANCE = 1e-9
 PARALLEL_DEGREES = 10.0
 _COS_PARALLEL = np.cos(np.radians(PARALLEL_DEGREES))
 _NONE = (-1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)       # what _touch returns for no contact
+
+# What narrow_phase writes, reused from step to step: per candidate row pair, codes
+# int64[2k] and floats float64[2k, 6]; per candidate, near int64[k] (scratch) and
+# changed_at uint8[k].
+NarrowRows = namedtuple("NarrowRows", ("codes", "floats", "near", "changed_at"))
+
+
+def narrow_rows(k):
+    """NarrowRows for k candidates (contents undefined)."""
+    return NarrowRows(np.empty(2 * k, dtype=np.int64), np.zeros((2 * k, 6)),
+                      np.empty(k, dtype=np.int64), np.empty(k, dtype=np.uint8))
 # The helpers below are inlined by numba itself (inline='always'): a call left to LLVM
 # passes each array with an atomic reference count, which made the narrow phase 1.8x
 # slower on one thread and kept two threads from scaling.
@@ -284,15 +297,22 @@ def _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
 
 
 @njit(cache=True)
-def corner_candidates(pairs, vert_start, core_world, edge_world, edge_length, convex, radius,
-                      flags, bbox, reach):
+def corner_candidates(pairs, geometry, blocks, bbox, reach):
     """Corners that may touch the other block of their pair before the next broad phase:
     every convex corner within `reach` (m) of the other block's outline.
 
-    pairs: int64[p, 2]; vertex arrays as in state.Blocks, edges from edge_frames; bbox: float64[n, 4] (m) grown
-    boxes.  Returns (candidates int64[k, 3]: a, b, corner; groups int64[k, 2]: the range
-    of candidates of the same pair), grouped by pair.
+    pairs: int64[p, 2]; geometry: state.BlockGeometry (edges from edge_frames and
+    place_vertices); blocks: state.BlockArrays (radius, flags); bbox: float64[n, 4] (m)
+    grown boxes.  Returns (candidates int64[k, 3]: a, b, corner; groups int64[k, 2]:
+    the range of candidates of the same pair), grouped by pair.
     """
+    vert_start = geometry.vert_start
+    convex = geometry.convex
+    core_world = geometry.core_world
+    edge_world = geometry.edge_world
+    edge_length = geometry.edge_length
+    radius = blocks.radius
+    flags = blocks.flags
     cw, ed, el = core_world, edge_world, edge_length
     out = np.empty((0, 3), dtype=np.int64)
     pair_of = np.empty(0, dtype=np.int64)
@@ -352,18 +372,19 @@ def _put_row(touch, r, out_f):
 
 
 @njit(cache=True, parallel=True)
-def narrow_phase(candidates, groups, vert_start, core_world, vert_world, edge_world, edge_length,
-                 convex, corner_length, radius, flags, tol, out_code, out_f, near, changed_at,
-                 quiet, sleep_steps, everything, row_of, normal, point, gap, length):
+def narrow_phase(candidates, groups, geometry, blocks, tol, out, sleep_steps, everything,
+                 row_of, contacts):
     """This step's contacts of the candidate corners: gap below `tol` (m), written into
-    out_code int64[2k] (2 x feature + kind, the feature a vertex row of b) and out_f
-    float64[2k, 6] (normal x, y, point x, y, gap, length), reused from step to step.
-    The blocks and the corner are the candidate's, the sub-contact the row's parity.
+    out.codes int64[2k] (2 x feature + kind, the feature a vertex row of b) and
+    out.floats float64[2k, 6] (normal x, y, point x, y, gap, length), reused from step
+    to step.  The blocks and the corner are the candidate's, the sub-contact the row's
+    parity.
 
     candidates: int64[k, 3] (a, b, corner), groups: int64[k, 2] from corner_candidates;
-    edge_world, edge_length from place_vertices and edge_frames; near: int64[k] room for
-    each candidate's nearest feature (2 x feature + kind).  Candidate k writes rows 2k
-    (its contact) and 2k + 1 (a second edge of a reflex corner of b); a row without a
+    geometry: state.BlockGeometry where the blocks are now; blocks: state.BlockArrays
+    (radius, flags, quiet); out: NarrowRows, whose near (int64[k]) is room for each
+    candidate's nearest feature (2 x feature + kind).  Candidate k writes rows 2k (its
+    contact) and 2k + 1 (a second edge of a reflex corner of b); a row without a
     contact has code -1.
 
     Unless `everything`, a candidate whose two blocks did not move in the last step
@@ -371,13 +392,32 @@ def narrow_phase(candidates, groups, vert_start, core_world, vert_world, edge_wo
     step: neither block moved, so neither did its contact.
 
     Returns the number of candidates whose codes changed since the last step (which
-    contacts there are, on which features), and marks them in changed_at (uint8[k]): 0
-    means the contacts are the same rows as last step's (meaningless when `everything`,
-    the rows being new).  Unless `everything`, the other candidates' contacts take their
-    new geometry in their own rows, row_of (persist.slot_rows) of the contact arrays
-    normal, point: float64[c, 2], gap, length: float64[c], and out_f is written only
-    for the changed candidates (persist.put_geometry brings the rest up to date).
+    contacts there are, on which features), and marks them in out.changed_at
+    (uint8[k]): 0 means the contacts are the same rows as last step's (meaningless when
+    `everything`, the rows being new).  Unless `everything`, the other candidates'
+    contacts take their new geometry in their own rows of `contacts`
+    (state.ContactArrays: normal, point, gap, length), found by row_of
+    (persist.slot_rows), and out.floats is written only for the changed candidates
+    (persist.put_geometry brings the rest up to date).
     """
+    vert_start = geometry.vert_start
+    vert_world = geometry.vert_world
+    core_world = geometry.core_world
+    convex = geometry.convex
+    corner_length = geometry.corner_length
+    edge_world = geometry.edge_world
+    edge_length = geometry.edge_length
+    radius = blocks.radius
+    flags = blocks.flags
+    quiet = blocks.quiet
+    out_code = out.codes
+    out_f = out.floats
+    near = out.near
+    changed_at = out.changed_at
+    normal = contacts.normal
+    point = contacts.point
+    gap = contacts.gap
+    length = contacts.length
     n = len(candidates)
     cw, ed, el = core_world, edge_world, edge_length
     skip_still = sleep_steps > 0 and not everything

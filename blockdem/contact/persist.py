@@ -19,6 +19,12 @@ those rows in place, by the same rules, instead of compacting all of them anew.
 import numpy as np
 from numba import njit, prange
 
+from ..state import BlockFlag, ContactState
+
+_FRESH = int(BlockFlag.FRESH)
+_OPEN = int(ContactState.OPEN)
+_BONDED = int(ContactState.BONDED)
+
 
 def key_width(vert_start):
     """Room in a key for the local corner numbers of both blocks of a pair, twice (a
@@ -202,24 +208,31 @@ def compact(codes, floats, candidates, joint):
 
 
 @njit(cache=True)
-def inherit(source, old_un0, old_us, old_fn, old_fs, old_state, a, b, gap, material, flags,
-            bondable, touch, fresh_flag, open_flag, bonded_flag, un0, us, fn, fs, state):
-    """History of each new contact: its source's, or a new one.  A new contact that does
-    not touch yet (gap > touch, m) starts open; one that touches at a block's first step
-    (FRESH) is an intact joint and takes the bond if its material has one (bondable:
-    bool[materials])."""
+def inherit(source, old, new, flags, bondable, touch):
+    """History of each new contact: its source's, or a new one.
+
+    source: int64[c_new] row of `old` (state.ContactArrays) each row of `new` continues,
+    or -1; new's un0, us, fn, fs and state are written.  A new contact that does not
+    touch yet (gap > touch, m) starts open; one that touches at a block's first step
+    (FRESH in flags: int64[n]) is an intact joint and takes the bond if its material
+    has one (bondable: bool[materials])."""
+    un0 = new.un0
+    us = new.us
+    fn = new.fn
+    fs = new.fs
+    state = new.state
     for c in range(len(source)):
         r = source[c]
         if r >= 0:
-            un0[c], us[c], fn[c], fs[c], state[c] = (old_un0[r], old_us[r], old_fn[r],
-                                                     old_fs[r], old_state[r])
+            un0[c], us[c], fn[c], fs[c], state[c] = (old.un0[r], old.us[r], old.fn[r],
+                                                     old.fs[r], old.state[r])
             continue
         un0[c] = us[c] = fn[c] = fs[c] = 0.0
         state[c] = 0
-        if gap[c] > touch:
-            state[c] = open_flag
-        elif ((flags[a[c]] | flags[b[c]]) & fresh_flag) and bondable[material[c]]:
-            state[c] = bonded_flag
+        if new.gap[c] > touch:
+            state[c] = _OPEN
+        elif ((flags[new.a[c]] | flags[new.b[c]]) & _FRESH) and bondable[new.material[c]]:
+            state[c] = _BONDED
 
 
 @njit(cache=True)
@@ -232,20 +245,47 @@ def slot_rows(slot, n_slots):
 
 
 @njit(cache=True)
-def patch_contacts(changed, changed_at, codes, floats, candidates, groups, joint, radius, tol,
-                   row_of, n, a, b, corner, feature, kind, sub, slot, material, normal, point, gap,
-                   length, un0, us, fn, fs, state, flags, bondable, touch, fresh_flag,
-                   open_flag, bonded_flag):
+def patch_contacts(changed, out, candidates, groups, blocks, tol, row_of, n, rows, bondable,
+                   touch):
     """Contacts of the candidates whose codes changed (changed: int64[m] their numbers,
-    changed_at: uint8[k] 1 for them) updated in place, with the histories carry_slots
-    and inherit would give them; every other row stays where it is.  Returns the new
-    number of contacts, or minus the rows needed when the arrays (capacity >= n,
-    contact arrays as in state.Contacts) are too short, having changed nothing.
+    out.changed_at: uint8[k] 1 for them) updated in place, with the histories
+    carry_slots and inherit would give them; every other row stays where it is.
+    Returns the new number of contacts, or minus the rows needed when the arrays
+    (rows: state.ContactArrays of capacity >= n, the first n rows the contacts) are too
+    short, having changed nothing.
+
+    out: the narrow phase's output (narrow.NarrowRows); candidates, groups as
+    corner_candidates gives them; blocks: state.BlockArrays (joint, radius, flags);
+    tol: m, how far a contact may have moved and still be the same one, beyond the two
+    roundings; bondable, touch as for inherit.
 
     The rows of the changed candidates are freed; their new contacts take the freed
     rows in order, then rows after the last; freed rows left over are filled with the
     last rows.  row_of (slot_rows) is kept up to date.
     """
+    changed_at = out.changed_at
+    codes = out.codes
+    floats = out.floats
+    joint = blocks.joint
+    radius = blocks.radius
+    flags = blocks.flags
+    a = rows.a
+    b = rows.b
+    corner = rows.corner
+    feature = rows.feature
+    kind = rows.kind
+    sub = rows.sub
+    slot = rows.slot
+    material = rows.material
+    normal = rows.normal
+    point = rows.point
+    gap = rows.gap
+    length = rows.length
+    un0 = rows.un0
+    us = rows.us
+    fn = rows.fn
+    fs = rows.fs
+    state = rows.state
     # the changed candidates' new contacts (slot order) and old rows
     count_new = 0
     count_old = 0
@@ -321,9 +361,9 @@ def patch_contacts(changed, changed_at, codes, floats, candidates, groups, joint
         state[row] = h_state[c]
         if source[c] < 0:
             if gap[row] > touch:
-                state[row] = open_flag
-            elif ((flags[ia] | flags[ib]) & fresh_flag) and bondable[material[row]]:
-                state[row] = bonded_flag
+                state[row] = _OPEN
+            elif ((flags[ia] | flags[ib]) & _FRESH) and bondable[material[row]]:
+                state[row] = _BONDED
         row_of[s] = row
     # freed rows left over: fill them with the last rows
     hole = np.zeros(n, dtype=np.bool_)

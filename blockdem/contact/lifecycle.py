@@ -1,0 +1,232 @@
+"""The contact pipeline: the first two stages of the cycle behind one `update()`.
+
+ContactLifecycle owns everything the contacts are found with between steps: the broad
+phase's pairs and candidate corners, the Verlet skin, the narrow phase's output rows
+and the derived edge frames.  `update` relists the candidates when some block may have
+crossed the skin, runs the narrow phase, and brings the contacts (state.Contacts) up to
+date: in place when only a few candidates changed (persist.patch_contacts), else by a
+full compaction that carries each contact's history over (persist).  Model calls it
+and keeps none of these buffers.
+"""
+
+import numpy as np
+
+from ..laws import OPENING_TOLERANCE
+from ..materials import bondable
+from ..state import BlockFlag
+from .broad import broad_phase, max_travel, update_bbox
+from .narrow import (NarrowRows, corner_candidates, edge_frames, narrow_phase, narrow_rows,
+                     place_vertices)
+from .persist import (carry_slots, compact, contact_keys, inherit, key_width, match_contacts,
+                      patch_contacts, put_geometry, slot_rows)
+
+# Verlet skin of the broad phase, as a fraction of the median block size.
+SKIN_FRACTION = 0.1
+# A block may travel this fraction of the skin before the candidates are listed anew
+# (two blocks closing on each other then close at most 0.75 skin between two listings).
+RELIST_TRAVEL = 0.375
+# Gap (fraction of the median block size) below which blocks count as touching.
+TOUCH_FRACTION = 1e-10
+# When more than this fraction of the candidates' contacts changed in a step, the
+# contacts are compacted anew in parallel rather than patched in place one by one
+# (about where the two cost the same, on 190k candidates).
+PATCH_FRACTION = 0.25
+# Names of the arrays export() gives and restore() takes.
+SAVED = ("pairs", "candidates", "groups", "broad_pos", "broad_angle", "codes", "floats")
+
+
+class ContactLifecycle:
+    """The broad and narrow phases and the contacts' lifecycle between them.
+
+    skin  : m, Verlet skin (SKIN_FRACTION of the median block size at the last listing)
+    touch : m, the gap below which two blocks count as touching (round-off of shared
+            edges cut from one polygon)
+    """
+
+    # Contacts that are the same as last step's keep their rows (narrow phase); off only
+    # in the test that checks this shortcut changes nothing.
+    REUSE_CONTACTS = True
+
+    def __init__(self):
+        self.pairs = np.zeros((0, 2), dtype=np.int64)
+        self.candidates = np.zeros((0, 3), dtype=np.int64)   # corner a, block b, corner
+        self.groups = np.zeros((0, 2), dtype=np.int64)       # candidate range of each pair
+        self.relisted = True        # candidates listed anew since the last narrow phase
+        self.out = narrow_rows(0)   # the narrow phase's rows, reused from step to step
+        self.row_of = None          # contact row of each narrow-phase row (slot_rows)
+        self.broad_pos = np.zeros((0, 2))      # where the blocks were at the last listing
+        self.broad_angle = np.zeros(0)
+        self.stale = True           # blocks added, removed, fixed or freed: relist
+        self.skin = 0.0
+        self.touch = OPENING_TOLERANCE
+        self._edges = None          # edge directions (own frame, world) and lengths
+
+    # ------------------------------------------------------------ what Model tells it
+    def blocks_changed(self):
+        """Blocks, their fixity or their shapes changed: relist at the next update."""
+        self.stale = True
+
+    def shapes_changed(self, n_blocks):
+        """Blocks were added or restored: derive the edge frames again."""
+        self._edges = None
+        self.broad_pos = np.zeros((n_blocks, 2))
+        self.broad_angle = np.zeros(n_blocks)
+        self.stale = True
+
+    # ------------------------------------------------------------ the cycle
+    def update(self, blocks, contacts, table, sleep_steps, clock):
+        """This step's contacts into `contacts` (state.Contacts), each continuing its
+        history: candidates listed anew when due (timed as "broad"), then the narrow
+        phase (timed as "narrow").  sleep_steps > 0: candidates of two blocks that did
+        not move keep last step's rows.  table: the joint table (bonds of new
+        contacts)."""
+        if self.stale or self._travel(blocks) > RELIST_TRAVEL * self.skin:
+            self.relist(blocks)
+        clock("broad")
+        self.narrow(blocks, contacts, table, sleep_steps)
+        clock("narrow")
+
+    def relist(self, blocks):
+        """Broad phase: block pairs whose grown boxes overlap, then the corners close
+        enough to touch before the next listing (within the skin: blocks travel at most
+        RELIST_TRAVEL skin each in the meantime)."""
+        b = blocks
+        live = (b.flags & int(BlockFlag.REMOVED)) == 0
+        size = float(np.median(np.sqrt(b.area[live]))) if live.any() else 1.0
+        self.skin = SKIN_FRACTION * size
+        # blocks cut from one polygon touch with round-off gaps; this counts as touching
+        self.touch = max(OPENING_TOLERANCE, TOUCH_FRACTION * size)
+        update_bbox(b.vert_world, b.core_world, b.radius, b.vert_start, b.flags,
+                    0.5 * self.skin, b.bbox)
+        self.pairs = broad_phase(b.bbox, b.flags)
+        self.candidates, self.groups = corner_candidates(
+            self.pairs, self.geometry(b), b.arrays(), b.bbox, self.skin)
+        self.relisted = True
+        self.broad_pos = b.pos.copy()
+        self.broad_angle = b.angle.copy()
+        self.stale = False
+
+    def narrow(self, blocks, contacts, table, sleep_steps=0):
+        """Narrow phase: the contacts of the candidates, in place where few changed."""
+        tol = 0.25 * self.skin
+        k = len(self.candidates)
+        # in place: the contacts are the rows of last step's narrow phase on these same
+        # candidates, so only the candidates whose codes change need redoing
+        in_place = self.REUSE_CONTACTS and not self.relisted and len(self.out.codes) == 2 * k
+        if not in_place and len(self.out.codes) != 2 * k:     # the candidates were listed anew
+            self.out = narrow_rows(k)
+        if in_place and self.row_of is None:                   # a loaded checkpoint
+            self.row_of = slot_rows(contacts.slot, 2 * k)
+        before = contacts.n
+        rows = contacts.arrays()
+        changed = narrow_phase(self.candidates, self.groups, self.geometry(blocks),
+                               blocks.arrays(), tol, self.out, sleep_steps, not in_place,
+                               self.row_of if in_place else self.out.codes,   # (unread if not)
+                               rows)
+        if not (in_place and self._patch(blocks, contacts, table, changed, tol)):
+            if in_place:        # the unchanged contacts' new geometry is in their rows
+                put_geometry(contacts.slot, contacts.normal, contacts.point, contacts.gap,
+                             contacts.length, self.out.changed_at, self.out.floats)
+            self._relist_contacts(blocks, contacts, table, tol)
+        if contacts.n != before:
+            contacts.force[:] = 0.0      # the law writes every row before anyone reads it
+
+    def _patch(self, blocks, contacts, table, changed, tol):
+        """Update the contacts of the candidates whose contacts changed in place (by the
+        rules of the full path; the others' geometry is new already): False when more
+        than PATCH_FRACTION of them did, for the parallel full path."""
+        if changed > PATCH_FRACTION * len(self.candidates):
+            return False
+        if changed:
+            ids = np.flatnonzero(self.out.changed_at)
+            arrays = blocks.arrays()
+            n = -contacts.n
+            while n < 0:
+                rows = contacts.room(-n)
+                n = patch_contacts(ids, self.out, self.candidates, self.groups, arrays, tol,
+                                   self.row_of, contacts.n, rows, bondable(table), self.touch)
+            contacts.keep(n)
+        return True
+
+    def _relist_contacts(self, blocks, contacts, table, tol):
+        """All contacts anew from the narrow phase's rows, each continuing the history of
+        the contact it was last step."""
+        b = blocks
+        old = contacts.arrays()
+        names = ("a", "b", "corner", "feature", "kind", "sub", "slot", "material", "normal",
+                 "point", "gap", "length")
+        rows = dict(zip(names, compact(self.out.codes, self.out.floats, self.candidates,
+                                       b.joint)))
+        n = len(rows["a"])
+        for name in ("un0", "us", "fn", "fs"):
+            rows[name] = np.empty(n)
+        rows["state"] = np.empty(n, dtype=np.int64)
+        rows["force"] = np.zeros((n, 2))
+        new = type(old)(**rows)
+        reach = b.radius[new.a] + b.radius[new.b] + tol
+        if self.relisted:         # new candidates: find each contact by its key
+            width = key_width(b.vert_start)
+            source = match_contacts(
+                contact_keys(old.a, old.b, old.corner, old.sub, b.vert_start, b.n, width),
+                old.feature, old.point,
+                contact_keys(new.a, new.b, new.corner, new.sub, b.vert_start, b.n, width),
+                new.feature, new.point, width, reach)
+            self.relisted = False
+        else:                     # same candidates: a contact keeps its slot
+            source = carry_slots(old.slot, old.feature, old.point, new.slot, new.feature,
+                                 new.point, self.groups, reach, len(self.out.codes))
+        inherit(source, old, new, b.flags, bondable(table), self.touch)
+        contacts.set_rows(rows)
+        self.row_of = slot_rows(new.slot, len(self.out.codes))
+
+    # ------------------------------------------------------------ geometry
+    def edges(self, blocks):
+        """(own-frame directions, world directions, lengths) of the blocks' edges
+        (narrow.edge_frames), derived from the vertices when blocks were added or the
+        state was restored."""
+        b = blocks
+        if self._edges is None or len(self._edges[0]) != len(b.vert_local):
+            local, length = edge_frames(b.vert_start, b.vert_local, b.core_local)
+            self._edges = (local, np.empty_like(local), length)
+            self.place_vertices(b)
+        return self._edges
+
+    def geometry(self, blocks):
+        """state.BlockGeometry of the blocks where they are now."""
+        _, world, length = self.edges(blocks)
+        return blocks.geometry(world, length)
+
+    def place_vertices(self, blocks):
+        """World vertices and edge directions where the blocks are now."""
+        b = blocks
+        local, world, _ = self.edges(b)
+        place_vertices(b.pos, b.angle, b.vert_local, b.core_local, b.vert_start, b.vert_world,
+                       b.core_world, local, world)
+
+    def _travel(self, blocks):
+        b = blocks
+        return max_travel(b.pos, b.angle, self.broad_pos, self.broad_angle, b.reach, b.flags)
+
+    # ------------------------------------------------------------ checkpoints
+    def export(self):
+        """The arrays and settings that let a loaded model go on bit for bit: a dict of
+        SAVED arrays, plus relisted, stale, skin and touch."""
+        state = {"pairs": self.pairs, "candidates": self.candidates, "groups": self.groups,
+                 "broad_pos": self.broad_pos, "broad_angle": self.broad_angle,
+                 "codes": self.out.codes, "floats": self.out.floats}
+        state.update(relisted=self.relisted, stale=self.stale, skin=self.skin,
+                     touch=self.touch)
+        return state
+
+    def restore(self, state):
+        """Take the state of export() (row_of and the edge frames are derived anew)."""
+        self.pairs, self.candidates, self.groups = (state["pairs"], state["candidates"],
+                                                    state["groups"])
+        self.broad_pos, self.broad_angle = state["broad_pos"], state["broad_angle"]
+        k = len(state["codes"]) // 2
+        self.out = NarrowRows(state["codes"], state["floats"], np.zeros(k, dtype=np.int64),
+                              np.zeros(k, dtype=np.uint8))
+        self.relisted, self.stale = bool(state["relisted"]), bool(state["stale"])
+        self.skin, self.touch = float(state["skin"]), float(state["touch"])
+        self.row_of = None
+        self._edges = None

@@ -1,0 +1,137 @@
+"""What Model reports: the stage report of a solve, recorded histories and the contact
+table.  Plain results, built by Model from its state; nothing here steps a model."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import BlockdemError
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """What one `Model.solve` (one stage) did.
+
+    converged: ratio fell below target      steps: steps taken; ratio: final ratio
+    ratio_history: ratio after every step   max_displacement: m, largest block
+                                            displacement during the stage
+    moved: ids of blocks that moved more than the threshold during the stage
+    falling: ids of blocks that fall (no contact, speeding up) or slide away (speeding
+             up check after check): the unstable key blocks
+    slipped, opened: ids of contacts (rows of Model.contacts) that slipped or opened
+                     during the stage
+    """
+
+    converged: bool
+    steps: int
+    ratio: float
+    target: float
+    ratio_history: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    max_displacement: float = 0.0
+    moved: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    falling: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    slipped: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    opened: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @property
+    def stable(self):
+        """Equilibrium reached and no block falling."""
+        return self.converged and len(self.falling) == 0
+
+    def __str__(self):
+        verdict = "converged" if self.converged else "NOT converged (step cap hit)"
+        text = f"{verdict}: ratio {self.ratio:.3g} (target {self.target:.3g}) after {self.steps} steps"
+        if len(self.ratio_history):
+            text += (f"; max displacement {self.max_displacement:.3g} m, {len(self.moved)} blocks "
+                     f"moved, {len(self.falling)} falling, {len(self.slipped)} contacts slipped, "
+                     f"{len(self.opened)} opened")
+        return text
+
+
+class History:
+    """A quantity recorded every `every` steps: arrays step, time (s) and value."""
+
+    def __init__(self, name, fn, every):
+        self.name, self.fn, self.every = name, fn, every
+        self._rows = []
+
+    def take(self, model):
+        if self.fn is None:
+            raise BlockdemError(
+                f"history {self.name!r} was loaded from a checkpoint without its function "
+                f"(functions cannot be saved), so it cannot record step {model.step}: set "
+                f"model.histories[{self.name!r}].fn = <function of the model> to go on "
+                f"recording (its rows are kept), or start it again with model.history()")
+        self._rows.append((model.step, model.time, self.fn(model)))
+
+    def rows(self):
+        """The recorded rows: a list of (step, time, value)."""
+        return list(self._rows)
+
+    def export(self):
+        """The rows as arrays (step int64[r], time float64[r], value float64[r, ...]) and
+        whether the values are scalars; refuses values a checkpoint cannot keep (of
+        several shapes, or not numbers)."""
+        rows = self._rows
+        values = [np.asarray(r[2]) for r in rows]
+        shapes = {v.shape for v in values}
+        if len(shapes) > 1:
+            raise BlockdemError(f"history {self.name!r} has values of several shapes "
+                                f"{sorted(shapes)}; a checkpoint keeps one shape a history")
+        bad = [v.dtype for v in values if v.dtype.kind not in "biuf"]
+        if bad:
+            raise BlockdemError(f"history {self.name!r} has values of type {bad[0]}; a "
+                                f"checkpoint keeps numbers and arrays of numbers")
+        return (np.array([r[0] for r in rows], dtype=np.int64),
+                np.array([r[1] for r in rows], dtype=np.float64),
+                np.stack(values) if values else np.zeros(0), not values or shapes == {()})
+
+    @classmethod
+    def from_rows(cls, name, every, rows):
+        """A History with these rows and no function (one read from a checkpoint): set
+        `fn` to go on recording."""
+        record = cls(name, None, every)
+        record._rows = list(rows)
+        return record
+
+    @property
+    def step(self):
+        return np.array([r[0] for r in self._rows], dtype=np.int64)
+
+    @property
+    def time(self):
+        return np.array([r[1] for r in self._rows])
+
+    @property
+    def value(self):
+        return np.array([r[2] for r in self._rows])
+
+    def __len__(self):
+        return len(self._rows)
+
+
+@dataclass(frozen=True)
+class ContactTable:
+    """Snapshot of the live contacts: one row per contact.
+
+    a, b: block ids (a's corner touches b); point, normal: (c, 2) m and unit (b -> a);
+    fn (compression +), fs: N; length, gap: m; kind: ContactKind; state: ContactState bits.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    fn: np.ndarray
+    fs: np.ndarray
+    length: np.ndarray
+    gap: np.ndarray
+    kind: np.ndarray
+    state: np.ndarray
+
+    def __len__(self):
+        return len(self.a)
+
+    def has(self, flag):
+        """bool mask of contacts whose state has `flag` (a ContactState)."""
+        return (self.state & int(flag)) != 0
