@@ -1,9 +1,13 @@
 """Model: the user-facing object that holds an assembly and steps it.
 
 `Model._cycle` is the whole calculation cycle of the distinct element method in one
-screen (Cundall's cycle): broad phase when due, narrow phase, contact laws, sum forces,
-integrate, checks.  Everything else here is bookkeeping around it: adding blocks,
-fixing them, choosing the time step, and the three ways to advance (cycle, run, solve).
+screen (Cundall's cycle): contacts (broad phase when due, narrow phase), contact laws,
+sum forces, external loads and integration, checks.  Everything else here is
+bookkeeping around it: adding blocks, fixing them, choosing the time step, the three
+ways to advance (cycle, run, solve) and the model's state for checkpoints.  Model's
+stage commands (insitu, boundary, excavate) are in stages.py and its results
+(positions, contacts, stress, energy) in readout.py, two mixins of it; the contact
+pipeline's buffers are in contact/lifecycle.py.
 """
 
 import dataclasses
@@ -17,19 +21,19 @@ import shapely
 
 from . import checkpoint
 from .block_rows import disc_rows, polygon_rows
-from .boundary import contact_forces, side_edges, stress_at, traction_loads
 from .contact.lifecycle import SAVED as LIFECYCLE_SAVED
 from .contact.lifecycle import SKIN_FRACTION, ContactLifecycle
-from .energy import Ledger, account, in_play, kinetic, new_ledger, strain
+from .energy import Ledger, account, in_play, new_ledger
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
-from .geometry import as_polygon, as_polygons_and_shapes, first_overlap
+from .geometry import as_polygons_and_shapes, first_overlap
 from .integrate import (AWAKE, SAFETY_FACTOR, WAKE_FACTOR, Sleep, SleepLimits, integrate,
                         mass_scaling, stable_dt)
 from .laws import coulomb, gather_forces
 from .materials import Coulomb, JointColumn, Rock, joint_table
 from .progress import Stepping
+from .readout import Readout, _readonly
 from .results import ContactTable, History, SolveResult
-from .stress import block_stress
+from .stages import Stages
 from .state import BlockFlag, Blocks, Contacts, ContactState
 
 __all__ = ["ContactTable", "History", "Model", "SolveResult"]
@@ -43,8 +47,6 @@ CHECKPOINT_EVERY = 1000
 ENERGY_CREATED_LIMIT = 0.1
 # Steps between the energy checks of instability.
 ENERGY_CHECK_EVERY = 100
-# Area fraction of a block across an excavation outline that counts as straddling it.
-STRADDLE_FRACTION = 1e-3
 # Models with fewer live blocks step on one thread (see Model._thread_count).
 PARALLEL_MIN_BLOCKS = 2000
 # Loops shorter than this show no progress bar unless asked to.
@@ -55,7 +57,7 @@ DETACH_CHECK_EVERY = 100
 RUNAWAY_CHECKS = 5
 
 
-class Model:
+class Model(Stages, Readout):
     """A two-dimensional assembly of rigid blocks and discs joined by Coulomb joints.
 
     gravity  : (gx, gy) m/s^2, default (0, -9.81).
@@ -479,151 +481,6 @@ class Model:
             slipped=np.flatnonzero(c.state & int(ContactState.SLIPPED)),
             opened=np.flatnonzero(c.state & int(ContactState.OPENED)))
 
-    # ---------------------------------------------------------------- stages
-    def insitu(self, sxx, syy, sxy=0.0, gradient=(0.0, 0.0, 0.0), datum=0.0):
-        """Set every touching contact's force to the traction of an in situ stress field
-        (Pa, tension positive as in UDEC: compression is negative):
-
-            sigma(y) = (sxx, syy, sxy) + gradient * (y - datum),   gradient in Pa/m,
-
-        e.g. gradient = (k0 rho g, rho g, 0) for a gravitational field below a datum.
-        Pair it with boundary conditions that carry the same stress (boundary()), so
-        the model starts in equilibrium."""
-        stress = np.array([sxx, syy, sxy], dtype=float)
-        grad = np.asarray(gradient, dtype=float)
-        if not (np.isfinite(stress).all() and grad.shape == (3,) and np.isfinite(grad).all()):
-            raise BlockdemError(f"insitu: stresses {stress.tolist()} and gradient {grad.tolist()} "
-                                f"must be finite (gradient has 3 components)")
-        b, c, table = self._blocks, self._contacts, self._table()
-        self._lifecycle.relist(b)
-        self._lifecycle.narrow(b, c, table)
-        touching = c.gap <= self._lifecycle.touch
-        px, py, pxy = stress_at(c.point[touching], stress, grad, datum)
-        fn, fs = contact_forces(c.normal[touching], px, py, pxy, c.length[touching])
-        kn = table[c.material[touching], JointColumn.KN] * c.length[touching]
-        c.fn[touching], c.fs[touching] = fn, fs
-        c.un0[touching] = fn / kn + c.gap[touching]
-        c.us[touching] = 0.0
-        self._insitu = (stress, grad, float(datum))
-        self._restart_ledger()
-
-    def boundary(self, kind, side, stress=None, velocity=(0.0, 0.0)):
-        """Condition on one side ('left', 'right', 'bottom', 'top') of the assembly:
-
-        'fixed'    the blocks on that side are fixed (moving with `velocity`, m/s);
-        'roller'   they slide along the side: the normal velocity and the spin are held
-                   at zero;
-        'traction' a stress (sxx, syy, sxy) in Pa, tension positive, acts on their outer
-                   edges; stress=None takes the field set by insitu(), gradient included.
-        Returns the ids of the blocks on that side."""
-        b = self._blocks
-        try:
-            edges = side_edges(b.vert_world, b.vert_start, b.flags, side)
-        except ValueError as err:
-            raise BlockdemError(str(err)) from None
-        ids = np.unique(edges[0])
-        if kind == "fixed":
-            self.fix(ids, velocity=velocity)
-        elif kind == "roller":
-            # a rigid block on rollers neither moves across the side nor turns: the
-            # reaction of a real roller is spread along the edge and resists turning
-            hold = BlockFlag.HOLD_X if side in ("left", "right") else BlockFlag.HOLD_Y
-            b.flags[ids] |= int(hold | BlockFlag.HOLD_SPIN)
-            b.vel[ids, 0 if hold == BlockFlag.HOLD_X else 1] = 0.0
-            b.omega[ids] = 0.0
-        elif kind == "traction":
-            if stress is None:
-                if self._insitu is None:
-                    raise BlockdemError("boundary('traction') needs stress= or a prior insitu()")
-                field_, grad, datum = self._insitu
-            else:
-                field_ = np.asarray(stress, dtype=float)
-                grad, datum = np.zeros(3), 0.0
-                if field_.shape != (3,) or not np.isfinite(field_).all():
-                    raise BlockdemError(f"boundary stress must be (sxx, syy, sxy), got {stress!r}")
-            force, moment, dipole = traction_loads(b.vert_world, b.pos, edges, field_, grad,
-                                                   datum, b.n)
-            b.ext_force += force
-            b.ext_moment += moment
-            b.ext_dipole += dipole
-        else:
-            raise BlockdemError(f"boundary kind {kind!r} is not 'fixed', 'roller' or 'traction'")
-        return ids
-
-    def excavate(self, shape, fraction=0.5, relax=0):
-        """Remove the blocks inside `shape` (a shapely polygon or vertex list): those with
-        more than `fraction` of their area inside, where the block was when added (the
-        outline was cut into the blocks as they were then; the millimetres they have
-        moved since do not make them straddle it).  Warns when nothing is removed, and
-        when blocks straddle the outline (cut it into the blocks first: bd.cut(...,
-        outlines=[shape])).  Returns the removed ids; their ids stay reserved.
-
-        relax: steps over which the forces the removed blocks exerted on the rest fade
-        linearly to zero (stress relaxation), instead of vanishing at once: a sudden
-        removal sends a stress wave that can kick small blocks loose, which a real,
-        advancing excavation does not.  The next solve() runs at least that long."""
-        if isinstance(shape, shapely.Geometry):
-            region = shape
-            if not (shapely.is_valid(region) and np.isfinite(shapely.get_coordinates(region)).all()):
-                raise GeometryError(f"excavate: the outline is not a valid polygon "
-                                    f"({shapely.is_valid_reason(region)})")
-        else:
-            region = shapely.Polygon(as_polygon(shape, name="excavate outline"))
-        outlines = self._outlines(as_added=True)
-        ids = np.array(list(outlines.keys()), dtype=np.int64)
-        polys = np.array(list(outlines.values()), dtype=object)
-        if not len(ids):
-            warnings.warn("excavate: the model has no blocks", RuntimeWarning, stacklevel=2)
-            return ids
-        inside = shapely.area(shapely.intersection(polys, region)) / shapely.area(polys)
-        # a block that settled by micrometres is not straddling: 0.1 % of its area is
-        straddle = ids[(inside > STRADDLE_FRACTION) & (inside < 1.0 - STRADDLE_FRACTION)]
-        if len(straddle):
-            warnings.warn(f"excavate: {len(straddle)} blocks straddle the outline (e.g. block "
-                          f"{straddle[0]}); cut the outline into the blocks first",
-                          RuntimeWarning, stacklevel=2)
-        gone = ids[inside > fraction]
-        if not len(gone):
-            warnings.warn("excavate: the region removes no block", RuntimeWarning, stacklevel=2)
-        if len(gone):
-            if relax:
-                self._start_relaxation(gone, int(relax))
-            self.remove(gone)
-        return gone
-
-    def _start_relaxation(self, gone, steps):
-        """Keep the loads the blocks about to go put on the others, to fade them out."""
-        b, c = self._blocks, self._contacts
-        leaving = np.zeros(b.n, dtype=bool)
-        leaving[gone] = True
-        force = np.zeros((b.n, 2))
-        moment = np.zeros(b.n)
-        for side, other, sign in ((c.a, c.b, 1.0), (c.b, c.a, -1.0)):
-            k = np.flatnonzero(leaving[other] & ~leaving[side])
-            f = sign * c.force[k]
-            r = c.point[k] - b.pos[side[k]]
-            np.add.at(force, side[k], f)
-            np.add.at(moment, side[k], r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0])
-        self._relax = [force, moment, steps, steps]
-
-    def remove(self, ids_or_mask):
-        """Take blocks out of the model (their ids stay reserved and become stale)."""
-        ids = self._ids(ids_or_mask)
-        b, c = self._blocks, self._contacts
-        b.flags[ids] |= int(BlockFlag.REMOVED)
-        b.flags[ids] &= ~int(BlockFlag.DETACHED)
-        gone = np.zeros(b.n, dtype=bool)
-        gone[ids] = True
-        leaving = gone[c.a] | gone[c.b]
-        self._ledger[Ledger.EXCAVATED] += sum(self._kinetic_and_strain(gone, leaving))
-        for name in ("inv_mass", "inv_inertia", "omega", "ext_moment"):
-            getattr(b, name)[ids] = 0.0
-        b.vel[ids] = 0.0
-        b.ext_force[ids] = 0.0
-        b.ext_dipole[ids] = 0.0
-        c.select(~leaving)
-        self._changed()
-
     def history(self, name, fn, every=10):
         """Record fn(model) every `every` steps under `name`; returns the History (also
         in model.histories[name])."""
@@ -756,18 +613,6 @@ class Model:
             self._table_key, self._table_cache = key, joint_table(self.joints)
         return self._table_cache
 
-    def _external_loads(self):
-        """Boundary loads, plus the fading loads of an excavation being relaxed."""
-        b = self._blocks
-        if self._relax is None:
-            return b.ext_force, b.ext_moment
-        force, moment, total, left = self._relax
-        share = left / total
-        self._relax[3] -= 1
-        if self._relax[3] <= 0:
-            self._relax = None
-        return b.ext_force + share * force, b.ext_moment + share * moment
-
     def _unstable(self, dt, why):
         """Stop a run that went unstable: name the step, the blocks and the likely cause,
         and roll the model back to its last good state."""
@@ -807,109 +652,6 @@ class Model:
                                          in_play(self._ledger, kinetic_energy, strain_energy))
         return balance
 
-    # ---------------------------------------------------------------- results
-    @property
-    def n_blocks(self):
-        return self._blocks.n
-
-    @property
-    def position(self):
-        """float64[N, 2] (m): block centroids, row = block id."""
-        return _readonly(self._blocks.pos)
-
-    @property
-    def angle(self):
-        """float64[N] (rad): block rotations since they were added, counter-clockwise."""
-        return _readonly(self._blocks.angle)
-
-    @property
-    def velocity(self):
-        """float64[N, 2] (m/s): centroid velocities (at the last half step)."""
-        return _readonly(self._blocks.vel)
-
-    @property
-    def spin(self):
-        """float64[N] (rad/s): angular velocities."""
-        return _readonly(self._blocks.omega)
-
-    @property
-    def displacement(self):
-        """float64[N, 2] (m): centroid displacement since each block was added."""
-        return self._blocks.pos - self._blocks.pos0
-
-    @property
-    def mass(self):
-        """float64[N] (kg per metre of thickness)."""
-        return _readonly(self._blocks.mass)
-
-    @property
-    def inertia(self):
-        """float64[N] (kg m^2 per metre): polar moment of inertia about the centroid."""
-        return _readonly(self._blocks.inertia)
-
-    @property
-    def fixed(self):
-        """bool[N]: which blocks are fixed."""
-        return (self._blocks.flags & int(BlockFlag.FIXED)) != 0
-
-    @property
-    def removed(self):
-        """bool[N]: which blocks were excavated."""
-        return (self._blocks.flags & int(BlockFlag.REMOVED)) != 0
-
-    @property
-    def discs(self):
-        """bool[N]: which blocks are discs."""
-        return (self._blocks.flags & int(BlockFlag.DISC)) != 0
-
-    @property
-    def area(self):
-        """float64[N] (m^2): block areas."""
-        return _readonly(self._blocks.area)
-
-    @property
-    def radius(self):
-        """float64[N] (m): corner rounding radius of each block (a disc's radius)."""
-        return _readonly(self._blocks.radius)
-
-    @property
-    def outline_vertices(self):
-        """(start int64[N + 1], points float64[m, 2] (m)): every block's polygon where it is
-        now, block i's as points[start[i]:start[i + 1]] (a disc: its centre), for bulk
-        output (io, plot); read-only views."""
-        b = self._blocks
-        return _readonly(b.vert_start), _readonly(b.vert_world)
-
-    @property
-    def ratio(self):
-        """Unbalanced-force ratio of the last step: max |F_unbalanced| / mean applied."""
-        return self._ratio
-
-    def vertices(self, block):
-        """float64[k, 2] (m): the polygon of `block` where it is now."""
-        i = int(self._ids([block])[0])
-        b = self._blocks
-        return b.vert_world[b.vert_start[i]:b.vert_start[i + 1]].copy()
-
-    @property
-    def contacts(self):
-        """ContactTable of the live contacts (copies)."""
-        c = self._contacts
-        return ContactTable(a=c.a.copy(), b=c.b.copy(), point=c.point.copy(),
-                            normal=c.normal.copy(), fn=c.fn.copy(), fs=c.fs.copy(),
-                            length=c.length.copy(), gap=c.gap.copy(), kind=c.kind.copy(),
-                            state=c.state.copy())
-
-    @property
-    def stress(self):
-        """float64[N, 3] (Pa): average stress (sxx, syy, sxy) of each block from its
-        contact forces and boundary loads, tension positive (stress.block_stress)."""
-        b, c = self._blocks, self._contacts
-        out = np.zeros((b.n, 3))
-        if c.n:
-            block_stress(c.a, c.b, c.point, c.force, b.pos, b.area, out)
-        return out + b.ext_dipole / b.area[:, None]
-
     def write_vtu(self, path):
         """Write the blocks and contacts to a VTU file ParaView opens (see io.write_vtu)."""
         from .io import write_vtu  # io sits on top of model: imported when used
@@ -924,43 +666,6 @@ class Model:
     def load(cls, path):
         """The Model saved by save(path), ready to go on (see checkpoint.load)."""
         return cls.from_state(checkpoint.load(path), source=path)
-
-    @property
-    def energy(self):
-        """dict of energies (J per metre of thickness):
-
-        kinetic, strain (stored in the contact springs), gravity (potential, -m g . x);
-        the ledger since the start (or since insitu()): gravity_work, boundary_work
-        (tractions, relaxing excavations, moving fixed blocks), friction, damping
-        (local), viscous (dashpots), bonds (released as bonds broke), excavated (taken
-        out with removed blocks), reference (kinetic + strain at the start); and balance:
-        (kinetic + strain + everything dissipated - reference - work) / (the most energy
-        in play so far), which stays near zero (below 1 % in the verification cases).
-        Kinetic energy uses the true masses: during a mass-scaled solve() the balance
-        does not hold."""
-        kinetic_energy, strain_energy = self._kinetic_and_strain()
-        b = self._blocks
-        free = b.inv_mass > 0
-        potential = float(-np.sum(b.mass[free] * (b.pos[free] @ self.gravity)))
-        return account(self._ledger, kinetic_energy, strain_energy, potential)
-
-    def _kinetic_and_strain(self, blocks=None, contacts=None):
-        """Kinetic energy of the free blocks and strain energy of the contacts (J),
-        optionally only of the given block mask and contact mask."""
-        b, c = self._blocks, self._contacts
-        free = b.inv_mass > 0
-        if blocks is not None:
-            free = free & blocks
-        table = self._table()
-        sel = slice(None) if contacts is None else contacts
-        kn = table[c.material[sel], JointColumn.KN] * c.length[sel]
-        ks = table[c.material[sel], JointColumn.KS] * c.length[sel]
-        return (kinetic(b.mass, b.inertia, b.vel, b.omega, free),
-                strain(c.fn[sel], c.fs[sel], kn, ks))
-
-    def _restart_ledger(self):
-        self._ledger[:] = 0.0
-        self._ledger[Ledger.REFERENCE] = sum(self._kinetic_and_strain())
 
     # ---------------------------------------------------------------- checkpoints
     # How export_state treats each attribute of a Model (vars(model)): a test fails when
@@ -1093,9 +798,3 @@ def _fraction(name, value):
     if not (math.isfinite(value) and 0.0 <= value < 1.0):
         raise BlockdemError(f"{name} = {value!r} must be in [0, 1)")
     return float(value)
-
-
-def _readonly(a):
-    v = a.view()
-    v.flags.writeable = False
-    return v
