@@ -33,7 +33,7 @@ from .materials import Coulomb, JointColumn, Rock, joint_table
 from .progress import Stepping
 from .readout import Readout, _readonly
 from .results import ContactTable, History, SolveResult
-from .stages import Stages
+from .stages import InsituField, Relaxation, Stages
 from .state import BlockFlag, Blocks, Contacts, ContactState
 
 __all__ = ["ContactTable", "History", "Model", "SolveResult"]
@@ -99,8 +99,8 @@ class Model(Stages, Readout):
         self._ratio_awake = np.inf  # the static ratio of the awake blocks alone
         self._good = None
         self._histories = {}
-        self._insitu = None
-        self._relax = None          # [force, moment, total steps, steps left] of excavation
+        self._insitu = None         # stages.InsituField of insitu()
+        self._relax = None          # stages.Relaxation of an excavation in progress
         self._ledger = new_ledger()  # energy.Ledger slots (J)
         self._stage_times = {}      # seconds per stage of the cycle, when timing
         self._table_key, self._table_cache = None, None   # joint table and the laws it is of
@@ -205,26 +205,6 @@ class Model(Stages, Readout):
         if hit is not None:
             i, j, common = hit
             raise OverlapError(f"block {i} overlaps block {j} (common area {common:.3g} m^2)")
-
-    def _outlines(self, as_added=False):
-        """Shapely outlines of the live blocks where they are now (or where they were
-        added, unrotated), by id; the polygons are built in one shapely call."""
-        b = self._blocks
-        pos = b.pos0 if as_added else b.pos
-        live = np.flatnonzero((b.flags & int(BlockFlag.REMOVED)) == 0)
-        disc = (b.flags[live] & int(BlockFlag.DISC)) != 0
-        polygons = live[~disc]
-        counts = b.vert_start[polygons + 1] - b.vert_start[polygons]
-        owner = np.repeat(np.arange(len(polygons)), counts)
-        rows = np.repeat(b.vert_start[polygons], counts) + (
-            np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
-        xy = b.vert_local[rows] + pos[polygons][owner] if as_added else b.vert_world[rows]
-        shapes = (shapely.polygons(shapely.linearrings(xy, indices=owner)) if len(polygons)
-                  else np.empty(0, dtype=object))
-        out = dict(zip(polygons.tolist(), shapes))
-        for i in live[disc]:
-            out[int(i)] = shapely.Point(pos[i]).buffer(b.radius[i], 32)
-        return {int(i): out[int(i)] for i in live}
 
     def _append(self, rows):
         ids = self._blocks.append(rows)
@@ -710,8 +690,9 @@ class Model(Stages, Readout):
             arrays["insitu.datum"] = np.float64(datum)
         meta["relax"] = self._relax is not None
         if self._relax is not None:
-            arrays["relax.force"], arrays["relax.moment"], total, left = self._relax
-            arrays["relax.steps"] = np.array([total, left], dtype=np.int64)
+            relax = self._relax
+            arrays["relax.force"], arrays["relax.moment"] = relax.force, relax.moment
+            arrays["relax.steps"] = np.array([relax.steps, relax.left], dtype=np.int64)
         meta["histories"] = []
         for k, (key, record) in enumerate(self._histories.items()):
             step, time_, value, scalar = record.export()
@@ -746,11 +727,11 @@ class Model(Stages, Readout):
                             touch=data["lifecycle.touch"])
             model._lifecycle.restore(contacts)
             if meta["insitu"]:
-                model._insitu = (data["insitu.stress"], data["insitu.gradient"],
-                                 float(data["insitu.datum"]))
+                model._insitu = InsituField(data["insitu.stress"], data["insitu.gradient"],
+                                            float(data["insitu.datum"]))
             if meta["relax"]:
                 total, left = (int(s) for s in data["relax.steps"])
-                model._relax = [data["relax.force"], data["relax.moment"], total, left]
+                model._relax = Relaxation(data["relax.force"], data["relax.moment"], total, left)
             for k, h in enumerate(meta["histories"]):
                 step, time_, value = (data[f"history{k}.{part}"]
                                       for part in ("step", "time", "value"))

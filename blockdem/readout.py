@@ -3,6 +3,7 @@ read-only arrays and tables.  A mixin of Model (model.py), which owns the state.
 """
 
 import numpy as np
+import shapely
 
 from .energy import Ledger, account, kinetic, strain
 from .materials import JointColumn
@@ -115,6 +116,26 @@ class Readout:
         if c.n:
             block_stress(c.a, c.b, c.point, c.force, b.pos, b.area, out)
         return out + b.ext_dipole / b.area[:, None]
+
+    def _outlines(self, as_added=False):
+        """Shapely outlines of the live blocks where they are now (or where they were
+        added, unrotated), by id; the polygons are built in one shapely call."""
+        b = self._blocks
+        pos = b.pos0 if as_added else b.pos
+        live = np.flatnonzero((b.flags & int(BlockFlag.REMOVED)) == 0)
+        disc = (b.flags[live] & int(BlockFlag.DISC)) != 0
+        polygons = live[~disc]
+        counts = b.vert_start[polygons + 1] - b.vert_start[polygons]
+        owner = np.repeat(np.arange(len(polygons)), counts)
+        rows = np.repeat(b.vert_start[polygons], counts) + (
+            np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
+        xy = b.vert_local[rows] + pos[polygons][owner] if as_added else b.vert_world[rows]
+        shapes = (shapely.polygons(shapely.linearrings(xy, indices=owner)) if len(polygons)
+                  else np.empty(0, dtype=object))
+        out = dict(zip(polygons.tolist(), shapes))
+        for i in live[disc]:
+            out[int(i)] = shapely.Point(pos[i]).buffer(b.radius[i], 32)
+        return {int(i): out[int(i)] for i in live}
 
     @property
     def energy(self):

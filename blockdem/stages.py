@@ -4,6 +4,8 @@ commands change between runs; none of them steps the model.
 """
 
 import warnings
+from collections import namedtuple
+from dataclasses import dataclass
 
 import numpy as np
 import shapely
@@ -17,6 +19,22 @@ from .state import BlockFlag
 
 # Area fraction of a block across an excavation outline that counts as straddling it.
 STRADDLE_FRACTION = 1e-3
+
+
+# The in situ field of insitu(): stress (sxx, syy, sxy) Pa at the datum, its gradient
+# Pa/m, the datum's y (m).
+InsituField = namedtuple("InsituField", ("stress", "gradient", "datum"))
+
+
+@dataclass
+class Relaxation:
+    """Loads the removed blocks put on the rest, fading linearly to zero over `steps`:
+    force float64[n, 2] (N), moment float64[n] (N m); `left` steps to go."""
+
+    force: np.ndarray
+    moment: np.ndarray
+    steps: int
+    left: int
 
 
 class Stages:
@@ -46,7 +64,7 @@ class Stages:
         c.fn[touching], c.fs[touching] = fn, fs
         c.un0[touching] = fn / kn + c.gap[touching]
         c.us[touching] = 0.0
-        self._insitu = (stress, grad, float(datum))
+        self._insitu = InsituField(stress, grad, float(datum))
         self._restart_ledger()
 
     def boundary(self, kind, side, stress=None, velocity=(0.0, 0.0)):
@@ -146,7 +164,7 @@ class Stages:
             r = c.point[k] - b.pos[side[k]]
             np.add.at(force, side[k], f)
             np.add.at(moment, side[k], r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0])
-        self._relax = [force, moment, steps, steps]
+        self._relax = Relaxation(force, moment, steps, steps)
 
     def remove(self, ids_or_mask):
         """Take blocks out of the model (their ids stay reserved and become stale)."""
@@ -171,9 +189,9 @@ class Stages:
         b = self._blocks
         if self._relax is None:
             return b.ext_force, b.ext_moment
-        force, moment, total, left = self._relax
-        share = left / total
-        self._relax[3] -= 1
-        if self._relax[3] <= 0:
+        relax = self._relax
+        share = relax.left / relax.steps
+        relax.left -= 1
+        if relax.left <= 0:
             self._relax = None
-        return b.ext_force + share * force, b.ext_moment + share * moment
+        return b.ext_force + share * relax.force, b.ext_moment + share * relax.moment
