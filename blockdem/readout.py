@@ -117,9 +117,10 @@ class Readout:
             block_stress(c.a, c.b, c.point, c.force, b.pos, b.area, out)
         return out + b.ext_dipole / b.area[:, None]
 
-    def _outlines(self, as_added=False):
-        """Shapely outlines of the live blocks where they are now (or where they were
-        added, unrotated), by id; the polygons are built in one shapely call."""
+    def outlines(self, as_added=False):
+        """dict id -> shapely outline of each live block where it is now (or where it was
+        added, unrotated, with as_added); a disc as a 128-gon.  The polygons are built
+        in one shapely call."""
         b = self._blocks
         pos = b.pos0 if as_added else b.pos
         live = np.flatnonzero((b.flags & int(BlockFlag.REMOVED)) == 0)

@@ -129,7 +129,7 @@ class Stages:
                                     f"({shapely.is_valid_reason(region)})")
         else:
             region = shapely.Polygon(as_polygon(shape, name="excavate outline"))
-        outlines = self._outlines(as_added=True)
+        outlines = self.outlines(as_added=True)
         ids = np.array(list(outlines.keys()), dtype=np.int64)
         polys = np.array(list(outlines.values()), dtype=object)
         if not len(ids):

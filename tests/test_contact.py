@@ -138,9 +138,11 @@ def test_shear_history_survives_corner_edge_to_corner_corner():
     history = {}
     while model.displacement[block, 1] > -0.5:
         model.cycle(2)
-        c = model._contacts
-        for k in range(c.n):
-            history.setdefault((c.a[k], c.b[k], c.corner[k]), []).append((c.kind[k], abs(c.us[k])))
+        c = {name.split(".")[1]: value for name, value in model.export_state()["arrays"].items()
+             if name.startswith("contacts.")}
+        for k in range(len(c["a"])):
+            history.setdefault((c["a"][k], c["b"][k], c["corner"][k]), []).append(
+                (c["kind"][k], abs(c["us"][k])))
     changed = 0
     for key, rows in history.items():
         kinds, us = np.array(rows).T

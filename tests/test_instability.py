@@ -32,23 +32,26 @@ def test_non_finite_velocity_stops_with_step_and_block():
     model = _stack()
     model.cycle(20)
     good = model.velocity.copy()
-    model._blocks.vel[2] = np.nan        # as a broken user load would
+    model.gravity = np.array([0.0, np.nan])      # as a broken user load would
     with pytest.raises(bd.InstabilityError, match=r"step 21: non-finite.*blocks \[[0-9, ]*2"):
         model.cycle(5)
     assert model.step == 20 and np.array_equal(model.velocity, good)
+    model.gravity = np.array([0.0, -9.81])
     _good_state(model)
 
 
 @pytest.mark.parametrize("factor, why", [(3.0, "energy grew"), (10.0, "passed through")])
-def test_time_step_above_limit_is_caught_when_forced(factor, why):
-    """The public dt is refused above the limit; stepping the cycle directly with a
-    larger one (as a wrong limit would) grows energy or blows up, and is caught."""
+def test_time_step_above_limit_is_caught_when_forced(factor, why, monkeypatch):
+    """The public dt is refused above the limit; a default step beyond it (as a wrong
+    limit or safety factor would give) grows energy or blows up, and is caught."""
+    import blockdem.model
+
     model = _stack()
     model.cycle(1)
-    dt = factor * model.dt_limit
+    monkeypatch.setattr(blockdem.model, "SAFETY_FACTOR", factor)
     with pytest.raises(bd.InstabilityError, match=rf"unstable at step \d+: .*{why}.*time step") as err:
-        for _ in range(5000):
-            model._cycle(dt, 0.0)
+        model.cycle(5000)
+    monkeypatch.undo()
     print(err.value)
     assert model.step % 1000 == 0 or model.step == 1
     _good_state(model)

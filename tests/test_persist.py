@@ -64,6 +64,14 @@ def _sliding_scene(monkeypatch, reuse):
     return model
 
 
+def _contacts_of_model(model):
+    """The model's contact arrays, as its exported state holds them."""
+    c = Contacts()
+    arrays = model.export_state()["arrays"]
+    c.set_rows({name: arrays[f"contacts.{name}"] for name in c.names()})
+    return c
+
+
 def _by_slot(contacts):
     order = np.argsort(contacts.slot)
     return {name: getattr(contacts, name)[order] for name in GEOMETRY_AND_HISTORY}
@@ -123,7 +131,7 @@ def test_patched_contacts_run_as_the_full_relisting(monkeypatch):
     slow.cycle(600)
     assert np.abs(fast.position - slow.position).max() < 1e-9
     assert np.abs(fast.angle - slow.angle).max() < 1e-9
-    mine, full = _by_slot(fast._contacts), _by_slot(slow._contacts)
+    mine, full = _by_slot(_contacts_of_model(fast)), _by_slot(_contacts_of_model(slow))
     assert len(fast.contacts) == len(slow.contacts)
     assert np.array_equal(mine["slot"], full["slot"])
     assert np.array_equal(mine["state"], full["state"])

@@ -37,18 +37,16 @@ def test_no_bar_when_turned_off(capsys):
 def test_ctrl_c_stops_at_the_end_of_a_step():
     model = _model()
     model.cycle(10)
-    original = model._cycle
 
-    def interrupted_cycle(*args):            # Ctrl-C arrives during step 15
-        original(*args)
-        if model.step == 15:
+    def interrupt(m):                        # Ctrl-C arrives during step 15
+        if m.step == 15:
             os.kill(os.getpid(), signal.SIGINT)
+        return m.step
 
-    model._cycle = interrupted_cycle
+    model.history("interrupt", interrupt, every=1)
     with pytest.raises(KeyboardInterrupt, match="after step 15"):
         model.run(time=1.0)
     assert model.step == 15 and np.isfinite(model.position).all()
-    model._cycle = original
     model.cycle(5)                           # it goes on
     assert model.step == 20
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

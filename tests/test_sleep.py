@@ -2,6 +2,7 @@
 the contacts between two of them stop being recomputed; they wake when a load changes
 or a neighbour moves, and a solve with sleeping reaches the same equilibrium."""
 
+import dataclasses
 import math
 import warnings
 
@@ -189,4 +190,4 @@ def test_model_sleep_must_be_a_rule():
         model.cycle(1)
     model.sleep = True                               # True: the default rule
     model.cycle(1)
-    assert model._sleep_rule() == bd.Sleep()
+    assert model.export_state()["meta"]["sleep"] == dataclasses.asdict(bd.Sleep())

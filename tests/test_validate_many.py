@@ -23,7 +23,6 @@ from blockdem import geometry
 from blockdem.errors import GeometryError
 from blockdem.geometry import (DISC_OUTLINE_SIDES, _outline_areas, as_polygon, as_polygons,
                                as_polygons_and_shapes, first_overlap)
-from blockdem.state import BlockFlag
 
 OVERLAP_TOLERANCE = 1e-6   # Model's
 
@@ -171,10 +170,10 @@ def test_bad_polygon_raises_as_one_by_one(name, where):
 # ------------------------------------------------------------------------ overlaps
 
 def old_check(model, shapes, first):
-    """Model._check_overlap as it was (outlines of every live block, one STRtree), but
+    """Model.add_blocks' overlap check as it was (outlines of every live block, one STRtree), but
     returning instead of raising: (a, {b: common area} of every block a overlaps, with
     b < a) of the lowest such a, or None."""
-    old = model._outlines()
+    old = model.outlines()
     everything = np.asarray(list(old.values()) + list(shapes), dtype=object)
     names = list(old.keys()) + list(range(first, first + len(shapes)))
     n_old = len(old)
@@ -196,11 +195,11 @@ def old_check(model, shapes, first):
 
 
 def new_check(model, shapes, first):
-    b = model._blocks
-    live = (b.flags & int(BlockFlag.REMOVED)) == 0
-    disc = live & ((b.flags & int(BlockFlag.DISC)) != 0)
-    return first_overlap(shapes, first, b.vert_world, b.vert_start, live & ~disc, disc, b.pos,
-                         b.radius, OVERLAP_TOLERANCE)
+    start, points = model.outline_vertices
+    live = ~model.removed
+    disc = live & model.discs
+    return first_overlap(shapes, first, points, start, live & ~disc, disc, model.position,
+                         model.radius, OVERLAP_TOLERANCE)
 
 
 def same_verdict(model, polygons=(), discs=()):
@@ -269,7 +268,7 @@ def test_removed_blocks_and_moved_blocks():
     m.cycle(20)                          # vert_world has moved off the vertices as added
     over = [[(0.5, 0.5), (1.5, 0.5), (1.5, 1.5), (0.5, 1.5)]]
     assert same_verdict(m, over)[:2] == (3, 1)
-    m._blocks.flags[1] |= int(BlockFlag.REMOVED)
+    m.remove([1])
     assert same_verdict(m, over) is None
 
 

@@ -32,9 +32,9 @@ def test_free_flight_and_rotation_follow_closed_form():
 
 
 def _momentum(model):
-    b = model._blocks
-    p = (b.mass[:, None] * b.vel).sum(axis=0)
-    lz = (b.mass * (b.pos[:, 0] * b.vel[:, 1] - b.pos[:, 1] * b.vel[:, 0]) + b.inertia * b.omega).sum()
+    m, x, v = model.mass, model.position, model.velocity
+    p = (m[:, None] * v).sum(axis=0)
+    lz = (m * (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0]) + model.inertia * model.spin).sum()
     return p, lz
 
 
