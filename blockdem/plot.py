@@ -4,16 +4,12 @@ vectors, slipped and opened joints; and the histories and convergence of a run.
 Sits on top of `model`: reads its results and never changes it.  Nothing here calls
 pyplot.show(); figures come back to the caller (or a notebook), and save_figure writes
 them, so it all works headless (matplotlib falls back to Agg without a display).
+matplotlib is imported inside the functions that draw, so `import blockdem` stays light.
 """
 
 from pathlib import Path
 
 import numpy as np
-from matplotlib import colormaps
-from matplotlib.collections import LineCollection, PolyCollection
-from matplotlib.figure import Figure
-from matplotlib.lines import Line2D
-from matplotlib.patches import Patch
 
 from .errors import BlockdemError
 from .io import _atomic, block_outlines, contact_segments
@@ -66,6 +62,10 @@ def plot(model, ax=None, color="displacement", forces=False, displacement=False,
     in increasing id order; discs as DISC_SIDES-gons), the forces a LineCollection
     labelled "forces".
     """
+    from matplotlib import colormaps
+    from matplotlib.collections import PolyCollection
+    from matplotlib.patches import Patch
+
     ids, start, points = block_outlines(model, DISC_SIDES)
     if ax is None:
         from matplotlib import pyplot  # only when we make the figure: keeps ax= pyplot-free
@@ -178,6 +178,9 @@ def _block_points(model, ax, ids, points):
 
 
 def _draw_forces(model, ax, c, block_pt):
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
+
     squeezed = np.flatnonzero(c.fn > 0.0)
     if not len(squeezed):
         return [Line2D([], [], linestyle="none", label="no compressive contact")]
@@ -194,6 +197,8 @@ def _draw_forces(model, ax, c, block_pt):
 
 
 def _draw_displacements(model, ax, free, scale):
+    from matplotlib.lines import Line2D
+
     d = np.asarray(model.displacement)[free]
     length = np.hypot(d[:, 0], d[:, 1])
     dmax = length.max(initial=0.0)
@@ -217,6 +222,8 @@ def _draw_displacements(model, ax, free, scale):
 
 
 def _draw_joints(ax, c):
+    from matplotlib.lines import Line2D
+
     handles = []
     for flag, colour, marker, what in ((ContactState.SLIPPED, "red", "x", "slipped"),
                                        (ContactState.OPENED, "blue", "o", "opened")):
@@ -321,6 +328,8 @@ def _plot_ratio(ax, steps, ratio, label=None):
 def save_figure(fig_or_ax, path, dpi=120):
     """Save a Figure (or the figure an Axes is in) to `path`, creating its folders; the
     format comes from the extension (.png when there is none).  Returns the Path."""
+    from matplotlib.figure import Figure
+
     fig = fig_or_ax
     while fig is not None and not isinstance(fig, Figure):
         fig = getattr(fig, "figure", None)        # Axes -> (sub)figure -> figure
