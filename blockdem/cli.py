@@ -5,12 +5,15 @@
     blockdem info run.npz                   what a checkpoint holds
 
 Sits on top of everything else; `main(argv)` returns the exit code, so tests call it
-directly.  Examples are not part of the installed package: they are found in the
-`examples` folder of a source checkout (beside the package folder), or in the folder
-named by the BLOCKDEM_EXAMPLES environment variable.
+directly.  The examples install with the package as `blockdem.examples` (the repository's
+`examples` folder, mapped in pyproject.toml); the folder named by the BLOCKDEM_EXAMPLES
+environment variable comes first, and a source checkout's `examples` folder (beside the
+package folder) stands in where the package data is missing, as on a path-only checkout
+or an editable install made before the mapping.
 """
 
 import argparse
+import importlib.resources
 import importlib.util
 import os
 import runpy
@@ -27,11 +30,32 @@ SMALL_ARGV = ("--size", "tiny")
 
 
 def examples_folder():
-    """Path of the examples folder: $BLOCKDEM_EXAMPLES, else `examples` beside the
-    package folder (a source checkout); None when there is none."""
+    """Path of the examples folder: $BLOCKDEM_EXAMPLES, else the installed package data
+    (package_examples), else `examples` beside the package folder (checkout_examples);
+    None when there is none."""
     env = os.environ.get("BLOCKDEM_EXAMPLES")
-    folder = Path(env) if env else Path(__file__).resolve().parent.parent / "examples"
-    return folder if folder.is_dir() else None
+    if env:
+        return Path(env) if Path(env).is_dir() else None
+    for folder in (package_examples(), checkout_examples()):
+        if folder is not None and folder.is_dir():
+            return folder
+    return None
+
+
+def package_examples():
+    """Folder of the package `blockdem.examples` as installed, or None without it."""
+    try:
+        folder = importlib.resources.files("blockdem.examples")
+    except ModuleNotFoundError:
+        return None
+    # The examples are run from files (runpy, spec_from_file_location): only an
+    # installation on the file system, not a zip, serves them.
+    return folder if isinstance(folder, Path) else None
+
+
+def checkout_examples():
+    """The `examples` folder of a source checkout: beside the package folder."""
+    return Path(__file__).resolve().parent.parent / "examples"
 
 
 def available_examples(folder=None):
@@ -79,9 +103,9 @@ def _parser():
 
     examples = available_examples()
     listing = (f"available examples: {', '.join(examples)}" if examples else
-               "no examples folder found (they ship with the source checkout)")
+               "no examples folder found")
     example = sub.add_parser(
-        "example", help="run one of the examples shipped with the source",
+        "example", help="run one of the examples shipped with the package",
         description="Run examples/NAME/NAME.py through its main(). Arguments after NAME "
                     "that are not listed here go to the example (e.g. --scenario clamped).",
         epilog=listing)
@@ -120,10 +144,11 @@ def _run(script, args):
 def _example(name, small, out, extra):
     folder = examples_folder()
     if folder is None:
-        raise BlockdemError(
-            f"no examples folder: looked for {Path(__file__).resolve().parent.parent / 'examples'}"
-            f" (the examples ship with the source checkout, not the installed package); "
-            f"set BLOCKDEM_EXAMPLES to the folder that holds them")
+        env = os.environ.get("BLOCKDEM_EXAMPLES")
+        looked = (f"BLOCKDEM_EXAMPLES={env} is not a folder" if env else
+                  f"no package blockdem.examples installed and no {checkout_examples()}")
+        raise BlockdemError(f"no examples folder: {looked}; reinstall blockdem, or set "
+                            f"BLOCKDEM_EXAMPLES to the folder that holds them")
     examples = available_examples(folder)
     if name not in examples:
         raise BlockdemError(f"no example {name!r} in {folder}; available: "

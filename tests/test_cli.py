@@ -1,6 +1,8 @@
 """The `blockdem` command: run a script, run an example in its small mode, inspect a
 checkpoint; --help of each; clear errors and exit codes."""
 
+import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -119,8 +121,9 @@ def test_unknown_example_lists_those_there(capsys):
 
 
 def test_examples_folder_missing(tmp_path, monkeypatch, capsys):
-    """An installed package has no examples beside it: a clear error, not a traceback."""
+    """No package data and no checkout beside the package: a clear error, not a traceback."""
     monkeypatch.delenv("BLOCKDEM_EXAMPLES", raising=False)
+    monkeypatch.setattr(cli, "package_examples", lambda: None)
     monkeypatch.setattr(cli, "__file__", str(tmp_path / "site" / "blockdem" / "cli.py"))
     assert cli.examples_folder() is None and cli.available_examples() == {}
     assert main(["example", "tunnel"]) == 1
@@ -139,9 +142,64 @@ def test_examples_folder_from_environment(tmp_path, monkeypatch, capsys):
     assert "hello ['--size', 'tiny', '--out', 'o', '--x']" in capsys.readouterr().out
 
 
-def test_examples_found_beside_the_package():
+def _install_as_setuptools_does(site):
+    """Lay the packages out in `site` as a wheel would: pyproject's packages from their
+    package-dir, each with its modules and package data.  Returns pyproject's settings."""
+    setup = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    for package in setup["packages"]:
+        source = ROOT / setup.get("package-dir", {}).get(package, package.replace(".", "/"))
+        target = site / package.replace(".", "/")
+        files = list(source.glob("*.py"))
+        files += [f for pattern in setup.get("package-data", {}).get(package, [])
+                  for f in source.glob(pattern)]
+        for f in files:
+            (target / f.relative_to(source)).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(f, target / f.relative_to(source))
+    return setup
+
+
+def test_installed_package_finds_its_examples(tmp_path):
+    """Installed (no checkout beside the package), the examples come from the package's
+    resources.  A fresh interpreter imports blockdem from a site folder laid out as
+    pyproject installs it; `pip install .` itself is too slow for the suite."""
+    site = tmp_path / "site"
+    _install_as_setuptools_does(site)
+    probe = ("import blockdem, blockdem.cli as c; print(blockdem.__file__); "
+             "print(c.checkout_examples().is_dir()); print(c.package_examples()); "
+             "print(c.available_examples()['tunnel'])")
+    env = {k: v for k, v in os.environ.items() if k != "BLOCKDEM_EXAMPLES"}
+    env["PYTHONPATH"] = str(site)
+    done = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    where, checkout, folder, script = done.stdout.split("\n")[:4]
+    assert Path(where) == site / "blockdem" / "__init__.py"
+    assert checkout == "False"
+    assert Path(folder) == site / "blockdem" / "examples"
+    assert Path(script) == site / "blockdem" / "examples" / "tunnel" / "tunnel.py"
+
+
+def test_examples_found_in_the_checkout_without_the_package(monkeypatch):
+    monkeypatch.delenv("BLOCKDEM_EXAMPLES", raising=False)
+    monkeypatch.setattr(cli, "package_examples", lambda: None)
     assert cli.examples_folder() == ROOT / "examples"
     assert cli.available_examples()["tunnel"] == ROOT / "examples" / "tunnel" / "tunnel.py"
+
+
+def test_every_example_file_is_package_data(tmp_path):
+    """pyproject ships the repository's examples as blockdem.examples: the mapping, every
+    package of blockdem listed, and each example's scripts and notebooks installed."""
+    setup = _install_as_setuptools_does(tmp_path)
+    assert setup["package-dir"]["blockdem.examples"] == "examples"
+    on_disk = {".".join(p.parent.relative_to(ROOT).parts)
+               for p in (ROOT / "blockdem").rglob("__init__.py")}
+    assert set(setup["packages"]) == on_disk | {"blockdem.examples"}
+    examples = ROOT / "examples"
+    assert "tunnel" in cli.available_examples(examples)
+    wanted = {f.relative_to(examples) for name in cli.available_examples(examples)
+              for f in (examples / name).iterdir() if f.suffix in (".py", ".ipynb")}
+    missing = [str(f) for f in wanted if not (tmp_path / "blockdem/examples" / f).is_file()]
+    assert not missing, missing
 
 
 def test_extra_arguments_only_for_examples(capsys):
