@@ -1,5 +1,6 @@
 """Polygon geometry of one block: validation, orientation, exact mass properties and the
-rounded-corner core; and the overlap test of blocks being added.
+rounded-corner core; the overlap test of blocks being added; and the checks of the
+regions and points that blocks are generated from.
 
 The functions on one polygon are plain NumPy; `as_polygons` and `polygon_properties`
 are the same arithmetic over many polygons in CSR form, for adding thousands of blocks
@@ -78,6 +79,49 @@ def as_polygon(vertices, name="polygon"):
     # the vertices as given, not shifted and back: a vertex two blocks share (cut's
     # output) must stay the same number in both, bit for bit
     return given[::-1].copy() if area < 0 else given.copy()
+
+
+def as_region(region, name="region"):
+    """A valid shapely Polygon from a Polygon or a vertex list (a region to cut, an
+    outline, a JointSet's `within`); GeometryError naming `name` otherwise."""
+    if isinstance(region, shapely.Geometry):
+        if region.geom_type != "Polygon":
+            raise GeometryError(f"{name}: must be a Polygon, got a {region.geom_type}")
+        if region.is_empty or not np.isfinite(shapely.get_coordinates(region)).all():
+            raise GeometryError(f"{name}: empty or not finite")
+        x0, y0, x1, y1 = region.bounds
+        extent = max(x1 - x0, y1 - y0)
+        if not MIN_EXTENT <= extent <= MAX_EXTENT:
+            raise GeometryError(f"{name}: extent {extent:g} m; allowed: {MIN_EXTENT:g} to "
+                                f"{MAX_EXTENT:g} m (area and inertia must stay finite)")
+        if not region.is_valid:
+            raise GeometryError(f"{name}: invalid polygon ({shapely.is_valid_reason(region)})")
+        if not region.area > 0:
+            raise GeometryError(f"{name}: zero area")
+        return region
+    return shapely.Polygon(as_polygon(region, name))
+
+
+def as_finite(value, name):
+    """`value` as a finite float; GeometryError naming `name` otherwise."""
+    try:
+        if isinstance(value, (bool, np.bool_, str, bytes)):
+            raise TypeError  # float() would take them; a number was meant
+        v = float(value)
+    except (TypeError, ValueError):
+        raise GeometryError(f"{name} = {value!r} is not a number") from None
+    if not math.isfinite(v):
+        raise GeometryError(f"{name} = {v} is not finite")
+    return v
+
+
+def as_point(p, name):
+    """`p` as a point (x, y) of finite floats; GeometryError naming `name` otherwise."""
+    try:
+        x, y = p
+    except (TypeError, ValueError):
+        raise GeometryError(f"{name} = {p!r} must be a point (x, y)") from None
+    return as_finite(x, f"{name}[0]"), as_finite(y, f"{name}[1]")
 
 
 def _drop_degenerate(v):
