@@ -323,7 +323,8 @@ def main(argv=None):
             row = run_one(scene, size, args.budget)
             r1, r2 = row["runs"]["1"], row["runs"]["2"]
             print(f"  {scene:4} {row['blocks']:6d} blocks {r1['contacts']:8.0f} contacts: "
-                  f"setup {row['setup_s']:.2f} s, first step {row['first_step_s']:.2f} s, "
+                  f"setup {row['setup_s']:.2f} s (cut {row['generate_s']:.2f} s), "
+                  f"first step {row['first_step_s']:.2f} s, "
                   f"{r1['step_s'] * 1e3:.2f} ms/step (1 thread) {r2['step_s'] * 1e3:.2f} "
                   f"(2 threads), {row['peak_rss_mb']:.0f} MB peak", file=sys.stderr, flush=True)
             rows.append(row)

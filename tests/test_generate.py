@@ -1,6 +1,6 @@
 """Block generation: shapes, joint sets (UDEC's conventions) and cutting a region."""
 
-import time
+import sys
 
 import numpy as np
 import pytest
@@ -293,15 +293,50 @@ def test_region_as_vertex_list_clockwise_and_bad_region():
         cut(box(0, 0, 1, 1), [0.5])
 
 
-def test_cut_is_fast_and_sound_on_a_jointed_mass():
+def test_cut_is_sound_on_a_jointed_mass():
+    """Two orthogonal sets cut a 40 m square into over 2000 blocks: a partition, 3 to 6
+    vertices a block, and every block clear of the sides a 0.8 m square.  How long the
+    cut takes is measured by benchmarks/throughput.py (the rock scene, the same sets)."""
     region = box(0, 0, 40, 40)
-    t = time.perf_counter()
     blocks = cut(region, [JointSet(30, 0.8), JointSet(120, 0.8)])
-    seconds = time.perf_counter() - t
-    print(f"{len(blocks)} blocks in {seconds:.2f} s")
-    assert len(blocks) > 2000 and seconds < 10
+    assert len(blocks) > 2000
     check_partition(blocks, region)
     assert all(3 <= len(v) <= 6 for v in blocks)
+    inner = [v for v in blocks if v.min() > 0 and v.max() < 40]
+    assert len(inner) > 2000 and all(len(v) == 4 for v in inner)
+    assert areas(inner) == pytest.approx(0.64, rel=1e-9)
+    sides = np.concatenate([np.hypot(*(np.roll(v, -1, axis=0) - v).T) for v in inner])
+    assert sides == pytest.approx(0.8, rel=1e-9)
+
+
+def python_calls(fn):
+    """(number of Python function calls made while running fn(), its result): work
+    counted, not timed, so that it is the same on any machine under any load."""
+    calls = 0
+
+    def count(frame, event, arg):
+        nonlocal calls
+        calls += event == "call"
+
+    sys.setprofile(count)
+    try:
+        result = fn()
+    finally:
+        sys.setprofile(None)
+    return calls, result
+
+
+def test_cut_work_is_linear_in_blocks():
+    """The Python-level work of cut per block stays put from 10 m to 20 m squares (four
+    times the blocks): its loops run over joint lines and blocks, never over pairs, which
+    would multiply it by four."""
+    sets = [JointSet(30, 0.8), JointSet(120, 0.8)]
+    per_block = []
+    for side in (10, 20):
+        calls, blocks = python_calls(lambda: cut(box(0, 0, side, side), sets))
+        per_block.append(calls / len(blocks))
+    print(f"Python calls per block: {per_block[0]:.0f} (10 m), {per_block[1]:.0f} (20 m)")
+    assert per_block[1] < 1.25 * per_block[0]
 
 
 def test_small_corner_block_far_from_origin_keeps_its_corners():
