@@ -3,12 +3,16 @@
     import blockdem as bd
     model = bd.Model(gravity=(0.0, -9.81), joint=bd.Coulomb(friction=30.0))
     model.add_blocks(bd.cut(bd.box(0, 0, 10, 10), [bd.JointSet(dip=30, spacing=1.0)]))
+
+Importing it loads blockdem's own modules but not matplotlib, meshio or dask: those load
+inside the functions that use them (tests/test_import.py).
 """
 
 import os
 
-# numba's OpenMP threads spin while they wait; on a laptop or a shared 2-core machine
-# that steals the core the other thread needs (2 threads ran 10x slower than 1 here).
+# numba's OpenMP threads spin while they wait, which on a laptop or a shared machine
+# takes the core that the other thread needs: they sleep instead, unless the user says
+# otherwise.  Set before the submodules import numba and its threads start.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from .errors import (BlockdemError, GeometryError, InstabilityError,  # noqa: E402

@@ -1,8 +1,8 @@
 """Contact histories follow their edge: a corner nested in a reflex corner has two
 contacts, and when the nearer edge changes (the two rows swap) each keeps its own
-history.  Before this was so, the medium tunnel's initial solve never converged (ratio
-stuck at 4e-2 after 30,000 steps): the in situ preload of one edge's contact jumped to
-the other edge every few steps."""
+history, or the in situ preload of one edge's contact would jump to the other edge and
+a static solve would not settle.  Contacts patched in place are, row for row, those of
+a full relisting."""
 
 import numpy as np
 import pytest
