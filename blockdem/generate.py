@@ -147,7 +147,7 @@ def cut(region, joint_sets, outlines=(), min_area=None):
     overshoot = OVERSHOOT_CELLS * grid
     for i, js in enumerate(joint_sets):
         try:
-            linework.append(js._lines(region, False, overshoot))
+            linework.append(js.lines(region, clip=False, overshoot=overshoot))
         except MaterialError as e:
             raise MaterialError(f"cut: joint_sets[{i}]: {e}") from None
         owner.append(np.full(len(linework[-1]), i))

@@ -102,18 +102,14 @@ class JointSet:
         if self.within is not None:
             put("within", _within_vertices(self.within))
 
-    def lines(self, region, clip=True):
+    def lines(self, region, clip=True, overshoot=0.0):
         """The joint segments of this set that cross `region` (shapely Polygon or vertex
         list), as a numpy object array of shapely LineStrings, clipped to the region (a
         segment cut by a concave region gives several) unless `clip` is False.  Segments
-        are always clipped to `within`, where it is given."""
-        return self._lines(region, clip, 0.0)
-
-    def _lines(self, region, clip, overshoot):
-        """`lines`, with every end where a segment was clipped to `within` carried on
-        by `overshoot` (m) along it: `cut` nodes the segments against the boundary of
-        `within`, and an end merely within round-off of that boundary could snap to a
-        grid point beside it and dangle (the segment would then be dropped)."""
+        are always clipped to `within`, where it is given; every end clipped there is
+        carried on by `overshoot` (m) along the segment (`cut` nodes the segments
+        against the boundary of `within`, and an end merely within round-off of that
+        boundary could snap to a grid point beside it and dangle)."""
         region = as_region(region)
         bounds = region.bounds
         limit = None
