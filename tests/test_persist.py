@@ -241,3 +241,32 @@ def test_patch_contacts_gives_the_rows_of_compact_carry_slots_and_inherit():
         assert np.array_equal(row_of, slot_rows(old.slot, 2 * k))
         assert unchanged.any()
     assert refused > 0
+
+
+def _hovering(monkeypatch, reuse):
+    """Eight blocks hover 30 to 86 mm above a base: within the broad phase's skin, so
+    their corners are candidates, but beyond touching, so the model starts with no
+    contact at all; they land one after the other."""
+    import blockdem as bd
+    from blockdem.contact.lifecycle import ContactLifecycle
+
+    monkeypatch.setattr(ContactLifecycle, "REUSE_CONTACTS", reuse)
+    model = bd.Model()
+    model.add_block([(-1, -1), (30, -1), (30, 0), (-1, 0)], fixed=True)
+    for k in range(8):
+        h = 0.03 + 0.008 * k
+        model.add_block([(3 * k, h), (3 * k + 1, h), (3 * k + 1, h + 1), (3 * k, h + 1)])
+    return model
+
+
+def test_first_contacts_patched_in_place_from_none(monkeypatch):
+    """The first landing changes 2 of the candidates while the model has no contact: the
+    patch makes room for the rows from nothing (it once unpacked a room never made) and
+    the run follows one that relists every step, to 1e-12 m after 0.1 s."""
+    fast = _hovering(monkeypatch, True)
+    assert len(fast.contacts) == 0
+    fast.run(time=0.1)
+    slow = _hovering(monkeypatch, False)
+    slow.run(time=0.1)
+    assert len(fast.contacts) == len(slow.contacts) > 0
+    assert np.abs(fast.position - slow.position).max() < 1e-12

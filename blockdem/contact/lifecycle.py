@@ -140,11 +140,14 @@ class ContactLifecycle:
         if changed:
             ids = np.flatnonzero(self.out.changed_at)
             arrays = blocks.arrays()
-            n = -contacts.n
-            while n < 0:
-                rows = contacts.room(-n)
+            need = contacts.n
+            while True:             # room for the rows, and more when the patch asks
+                rows = contacts.room(need)
                 n = patch_contacts(ids, self.out, self.candidates, self.groups, arrays, tol,
                                    self.row_of, contacts.n, rows, bondable(table), self.touch)
+                if n >= 0:
+                    break
+                need = -n
             contacts.keep(n)
         return True
 
