@@ -270,3 +270,49 @@ def test_first_contacts_patched_in_place_from_none(monkeypatch):
     slow.run(time=0.1)
     assert len(fast.contacts) == len(slow.contacts) > 0
     assert np.abs(fast.position - slow.position).max() < 1e-12
+
+
+def test_settling_discs_with_damping_patch_from_no_contact():
+    """1000 discs dropped in a box (none touching at first) under run(damping=0.2): the
+    first contacts of a step are patched in place from none, which once crashed within a
+    few hundred steps (TypeError in Contacts.keep).  The run goes on, contacts form, and
+    the energy ledger balances (bound 1 %)."""
+    import blockdem as bd
+
+    rng = np.random.default_rng(3)
+    model = bd.Model(joint=bd.Coulomb(kn=1e8, ks=1e8, friction=30.0))
+    model.add_block([(-0.5, -0.5), (10.5, -0.5), (10.5, 0), (-0.5, 0)], fixed=True)
+    model.add_block([(-0.5, 0), (0, 0), (0, 12), (-0.5, 12)], fixed=True)
+    model.add_block([(10, 0), (10.5, 0), (10.5, 12), (10, 12)], fixed=True)
+    for j in range(40):
+        for i in range(25):
+            model.add_disc((0.2 + 0.4 * i, 0.25 + 0.42 * j), rng.uniform(0.14, 0.18))
+    assert len(model.contacts) == 0
+    model.run(time=0.3, damping=0.2)
+    balance = model.energy["balance"]
+    print(f"{model.step} steps, {len(model.contacts)} contacts, balance {balance:.2e}")
+    assert model.step > 500 and len(model.contacts) > 20
+    assert np.isfinite(model.position).all() and abs(balance) < 0.01
+
+
+def test_slab_sliding_off_a_ledge_with_dashpots():
+    """A slab slides down a 25 degree joint (friction 20) under run(viscous=0.2), off the
+    ledge and onto a base 0.4 m below: 13,000 steps through sliding, free flight (no
+    contact) and landing.  It ends resting on the lower base (centre 0.25 m above it, to
+    1 mm) and the ledger balances (bound 1 %)."""
+    import math
+
+    import blockdem as bd
+
+    theta = math.radians(25.0)
+    model = bd.Model(gravity=(9.81 * math.sin(theta), -9.81 * math.cos(theta)),
+                     joint=bd.Coulomb(kn=1e9, ks=1e9, friction=20.0))
+    model.add_block([(-1, -1), (3, -1), (3, 0), (-1, 0)], fixed=True)
+    model.add_block([(3, -1.4), (12, -1.4), (12, -0.4), (3, -0.4)], fixed=True)
+    slab = model.add_block([(0, 0), (2, 0), (2, 0.5), (0, 0.5)])
+    model.run(time=3.0, viscous=0.2)
+    balance = model.energy["balance"]
+    print(f"{model.step} steps, slab at {model.position[slab]}, balance {balance:.2e}")
+    assert model.step > 10_000
+    assert model.position[slab, 0] > 4.0 and abs(model.position[slab, 1] + 0.15) < 1e-3
+    assert abs(balance) < 0.01
