@@ -150,7 +150,8 @@ def test_damped_cycling_puts_a_settled_wall_to_sleep_without_moving_it():
 
 
 def test_sleeping_blocks_skip_their_narrow_phase():
-    """Once all sleep, the narrow phase rows are not rewritten (the speed-up)."""
+    """Once all sleep, the narrow phase rows are not rewritten (the speed-up).  Asked of
+    the contact lifecycle's own interface, on the model's state: no result shows it."""
     model = settled_stack()
     lifecycle = model._lifecycle
     lifecycle.out.codes[:] = -7                      # rows a skip would leave alone
