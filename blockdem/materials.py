@@ -74,7 +74,8 @@ class Coulomb:
     Under tension the shear limit c*L + Fn*tan(phi) falls, and a joint whose limit turns
     negative fails in shear: a bond meant to carry tension T needs c >= T tan(phi).
     Cohesion and tension are lost for good when the contact slips or opens (residual
-    strength: c = T = 0, friction stays).
+    strength: c = T = 0, friction stays), unless its law in Model.joints is replaced by
+    one with more cohesion or tension, which bonds the contacts that touch again.
     """
 
     kn: float = 1e10
@@ -115,6 +116,20 @@ class JointColumn(enum.IntEnum):
 
 
 JOINT_COLUMNS = tuple(column.name.lower() for column in JointColumn)
+
+
+def checked_joints(joints, used):
+    """`joints` (Model.joints) when it is a list of Coulomb laws with an entry for every
+    joint index in `used` (int64[n], the blocks' joint numbers); else MaterialError."""
+    for k, joint in enumerate(joints):
+        if not isinstance(joint, Coulomb):
+            raise MaterialError(f"model.joints[{k}] must be a bd.Coulomb, got "
+                                f"{type(joint).__name__}")
+    most = int(np.max(used, initial=0))
+    if len(joints) <= most:
+        raise MaterialError(f"model.joints has {len(joints)} laws, but blocks use joint {most}: "
+                            f"replace laws in place (model.joints[k] = law), do not remove them")
+    return joints
 
 
 def joint_table(joints):

@@ -29,7 +29,7 @@ from .geometry import as_polygons_and_shapes, first_overlap
 from .integrate import (AWAKE, SAFETY_FACTOR, WAKE_FACTOR, Sleep, SleepLimits, integrate,
                         mass_scaling, stable_dt)
 from .laws import coulomb, gather_forces
-from .materials import Coulomb, JointColumn, Rock, joint_table
+from .materials import Coulomb, JointColumn, Rock, checked_joints, joint_table
 from .progress import Stepping
 from .readout import Readout, _readonly
 from .results import ContactTable, History, SolveResult
@@ -61,9 +61,15 @@ class Model(Stages, Readout):
     """A two-dimensional assembly of rigid blocks and discs joined by Coulomb joints.
 
     gravity  : (gx, gy) m/s^2, default (0, -9.81).
-    joint    : the Coulomb law of every contact (default Coulomb()).
+    joint    : the Coulomb law of the blocks added without one (default Coulomb()).
     rounding : corner rounding radius (m); None rounds each block by 2% of its size.
                Capped per block so every edge keeps a straight part.
+
+    model.joints is the list of joint laws by index: [joint, then each law object given
+    to add_*(joint=...), one entry per object even when equal in value].  A contact
+    between blocks of two joints takes the later law (the larger index).  Replace an
+    entry (model.joints[k] = law) to change a joint between stages: a law that gains
+    cohesion or tension also bonds that joint's closed contacts, broken ones included.
 
     Settings that can be changed between runs: damping (cycle's local damping),
     viscous (contact dashpots), threads, progress, dt, and sleep (None, or a bd.Sleep:
@@ -185,9 +191,11 @@ class Model(Stages, Readout):
             return 0
         if not isinstance(joint, Coulomb):
             raise BlockdemError(f"joint must be a bd.Coulomb, got {type(joint).__name__}")
-        if joint not in self.joints:
-            self.joints.append(joint)
-        return self.joints.index(joint)
+        for k, known in enumerate(self.joints):     # by identity: equal copies stay apart
+            if known is joint:
+                return k
+        self.joints.append(joint)
+        return len(self.joints) - 1
 
     def _check_overlap(self, shapes, first):
         """Raise OverlapError naming both ids if a new shape overlaps another new one or a
@@ -587,10 +595,14 @@ class Model(Stages, Readout):
 
     def _table(self):
         """The joint table of the kernels, rebuilt only when model.joints changed (the
-        laws are frozen dataclasses, compared by value)."""
+        laws are frozen dataclasses, compared by value).  A law that gained cohesion or
+        tension bonds the contacts of its joint that touch (ContactLifecycle.strengthened)."""
         key = tuple(self.joints)
         if self._table_key != key:
-            self._table_key, self._table_cache = key, joint_table(self.joints)
+            table = joint_table(checked_joints(self.joints, self._blocks.joint))
+            if self._table_cache is not None:
+                self._lifecycle.strengthened(self._contacts, self._table_cache, table)
+            self._table_key, self._table_cache = key, table
         return self._table_cache
 
     def _unstable(self, dt, why):
@@ -665,6 +677,7 @@ class Model(Stages, Readout):
         if unknown:
             raise BlockdemError(f"Model.export_state: this blockdem does not know how to save "
                                 f"Model attributes {unknown}; please report it")
+        self._table()           # a change of model.joints not stepped yet bonds its contacts
         arrays = {"gravity": self.gravity, "ledger": self._ledger, "time": np.float64(self.time),
                   "step": np.int64(self.step), "damping": np.float64(self.damping),
                   "viscous": np.float64(self.viscous), "ratio": np.float64(self._ratio),
@@ -715,6 +728,7 @@ class Model(Stages, Readout):
                 for name in into.names():
                     setattr(into, name, data[f"{part}.{name}"])
                 into.n = int(data[f"{part}.n"])
+            model._table()      # the laws a later change of model.joints is compared with
             model._ledger = data["ledger"]
             model.time, model.step = float(data["time"]), int(data["step"])
             model.damping, model.viscous = float(data["damping"]), float(data["viscous"])

@@ -308,3 +308,35 @@ def test_model_methods(tmp_path):
     loaded = bd.Model.load(tmp_path / "run.npz")
     assert isinstance(loaded, bd.Model)
     assert_same_state(model, loaded)
+
+
+def test_equal_joint_laws_stay_apart_and_changes_after_load_bond(tmp_path):
+    """Two equal laws are two entries in model.joints and stay two in a checkpoint, each
+    with its blocks; a law given cohesion after the load bonds its joint's contacts in
+    the loaded model as in one never saved (same rows, bit for bit), the other joint's
+    contacts stay unbonded."""
+    def build():
+        model = jointed(disc=False)
+        law = model.joints[0]
+        left, right = bd.Coulomb(**vars(law)), bd.Coulomb(**vars(law))
+        model.add_block([(-1, 3), (1, 3), (1, 4), (-1, 4)], joint=left)
+        model.add_block([(3, 3), (5, 3), (5, 4), (3, 4)], joint=right)
+        return model
+
+    reference = build()
+    reference.cycle(K)
+    model = build()
+    model.cycle(K)
+    loaded = load_model(save_model(model, tmp_path / "run.npz"))
+    assert len(loaded.joints) == 3 and loaded.joints[1] == loaded.joints[2]
+    assert loaded.joints[1] is not loaded.joints[2]
+    bonded = bd.Coulomb(kn=1e9, ks=1e8, friction=30.0, cohesion=1e5, tension=1e5)
+    for m in (reference, loaded):
+        m.joints[2] = bonded
+        m.cycle(N)
+    assert_identical(loaded, reference)
+    material = loaded.export_state()["arrays"]["contacts.material"]
+    bond = loaded.contacts.has(bd.ContactState.BONDED)
+    assert (material == 2).any() and (material == 1).any()
+    assert bond[material == 2].all() and not bond[material != 2].any()
+

@@ -270,3 +270,22 @@ def test_first_contacts_patched_in_place_from_none(monkeypatch):
     slow.run(time=0.1)
     assert len(fast.contacts) == len(slow.contacts) > 0
     assert np.abs(fast.position - slow.position).max() < 1e-12
+
+
+def test_bond_strengthened_bonds_the_closed_contacts_of_a_joint_that_gained_strength():
+    """Joint 1 gains cohesion, joint 0 changes its friction only: the closed contacts of
+    joint 1 are bonded, a broken one again (BROKEN cleared), an open one and one beyond
+    the touching gap are not, nor any of joint 0."""
+    from blockdem.contact.persist import bond_strengthened
+    from blockdem.materials import Coulomb, joint_table
+    from blockdem.state import ContactState as S
+
+    old = joint_table([Coulomb(friction=30.0), Coulomb(friction=30.0)])
+    new = joint_table([Coulomb(friction=20.0), Coulomb(friction=30.0, cohesion=1e5)])
+    material = np.array([0, 1, 1, 1, 1, 1])
+    gap = np.array([0.0, -1e-5, 1e-13, -1e-5, 1e-3, -1e-5])
+    state = np.array([0, 0, int(S.BROKEN | S.SLIPPED), int(S.OPEN), 0, int(S.BONDED)])
+    assert bond_strengthened(state, material, gap, old, new, touch=1e-12) == 2
+    assert state.tolist() == [0, int(S.BONDED), int(S.BONDED | S.SLIPPED), int(S.OPEN), 0,
+                              int(S.BONDED)]
+    assert bond_strengthened(state, material, gap, new, new, touch=1e-12) == 0

@@ -17,8 +17,8 @@ from ..state import BlockFlag
 from .broad import broad_phase, max_travel, update_bbox
 from .narrow import (NarrowRows, corner_candidates, edge_frames, narrow_phase, narrow_rows,
                      place_vertices)
-from .persist import (carry_slots, compact, contact_keys, inherit, key_width, match_contacts,
-                      patch_contacts, put_geometry, slot_rows)
+from .persist import (bond_strengthened, carry_slots, compact, contact_keys, inherit, key_width,
+                      match_contacts, patch_contacts, put_geometry, slot_rows)
 
 # Verlet skin of the broad phase, as a fraction of the median block size.
 SKIN_FRACTION = 0.1
@@ -72,6 +72,13 @@ class ContactLifecycle:
         self.broad_pos = np.zeros((n_blocks, 2))
         self.broad_angle = np.zeros(n_blocks)
         self.stale = True
+
+    def strengthened(self, contacts, old_table, new_table):
+        """The joint laws changed from old_table to new_table (joint tables): bond the
+        contacts (state.Contacts) that touch of each joint that gained cohesion or
+        tension (persist.bond_strengthened); returns how many."""
+        return bond_strengthened(contacts.state, contacts.material, contacts.gap, old_table,
+                                 new_table, self.touch)
 
     # ------------------------------------------------------------ the cycle
     def update(self, blocks, contacts, table, sleep_steps, clock):

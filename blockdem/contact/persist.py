@@ -19,11 +19,13 @@ those rows in place, by the same rules, instead of compacting all of them anew.
 import numpy as np
 from numba import njit, prange
 
+from ..materials import JointColumn
 from ..state import BlockFlag, ContactState
 
 _FRESH = int(BlockFlag.FRESH)
 _OPEN = int(ContactState.OPEN)
 _BONDED = int(ContactState.BONDED)
+_BROKEN = int(ContactState.BROKEN)
 
 
 def key_width(vert_start):
@@ -233,6 +235,29 @@ def inherit(source, old, new, flags, bondable, touch):
             state[c] = _OPEN
         elif ((flags[new.a[c]] | flags[new.b[c]]) & _FRESH) and bondable[new.material[c]]:
             state[c] = _BONDED
+
+
+def bond_strengthened(state, material, gap, old_table, new_table, touch):
+    """Bond the touching contacts of every joint whose law gained strength: where the
+    cohesion or the tension of a row of the joint table grew from old_table to
+    new_table (float64[k, len(JointColumn)], the laws before and after a change of
+    Model.joints), each contact of that material that touches (gap <= touch, m) and is
+    not open becomes BONDED, whether it never had a bond or its bond broke before: the
+    new strength is given to the joint as a whole, as UDEC's CHANGE jmat gives a
+    material's properties to every contact in range.  Open contacts stay unbonded.
+
+    state: int64[c] ContactState bits, written in place (BROKEN is cleared where a bond
+    is made); material: int64[c]; gap: float64[c] (m).  NumPy, run once per change of
+    the laws, not per step.  Returns the number of contacts bonded."""
+    k = min(len(old_table), len(new_table))
+    gained = np.zeros(len(new_table), dtype=np.bool_)
+    for column in (JointColumn.COHESION, JointColumn.TENSION):
+        gained[:k] |= new_table[:k, column] > old_table[:k, column]
+    if not gained.any() or not len(state):
+        return 0
+    bond = gained[material] & (gap <= touch) & ((state & (_OPEN | _BONDED)) == 0)
+    state[bond] = (state[bond] | _BONDED) & ~_BROKEN
+    return int(np.count_nonzero(bond))
 
 
 @njit(cache=True)
