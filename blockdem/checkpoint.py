@@ -142,9 +142,19 @@ def _plain(value):
     raise TypeError(f"{type(value).__name__} cannot go into a checkpoint's metadata")
 
 
+def umask_mode(tmp):
+    """Give `tmp`, a file of tempfile.mkstemp (mode 0600, private), the mode open() would
+    have given it: 0666 less the process's umask, so the moved file is as readable as
+    any other the user writes."""
+    mask = os.umask(0o022)      # reading the umask means setting it: put it straight back
+    os.umask(mask)
+    os.chmod(tmp, 0o666 & ~mask)
+
+
 def _atomic_file(path, write):
-    """Call write(file) on a binary temporary file beside `path`, then move it into place;
-    on any failure the temporary file goes and `path` is untouched."""
+    """Call write(file) on a binary temporary file beside `path`, then move it into place
+    with the mode the umask gives; on any failure the temporary file goes and `path` is
+    untouched."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -152,6 +162,7 @@ def _atomic_file(path, write):
             write(f)
             f.flush()
             os.fsync(f.fileno())
+        umask_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checkpoint import umask_mode
 from .errors import BlockdemError
 
 # Sides of the polygon that stands for a disc in output files and figures.
@@ -174,12 +175,14 @@ def _xyz(v):
 
 
 def _atomic(path, write):
-    """Call write(tmp_path) on a temporary file beside `path`, then move it into place."""
+    """Call write(tmp_path) on a temporary file beside `path`, then move it into place
+    with the mode the umask gives (checkpoint.umask_mode)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
     os.close(fd)
     try:
         write(tmp)
+        umask_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

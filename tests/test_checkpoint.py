@@ -2,6 +2,8 @@
 the model run k + N steps without a stop; histories keep their rows; a newer format,
 a damaged file or a crash while writing fail clearly and leave nothing half-written."""
 
+import os
+import stat
 import warnings
 
 import numpy as np
@@ -340,3 +342,15 @@ def test_equal_joint_laws_stay_apart_and_changes_after_load_bond(tmp_path):
     assert (material == 2).any() and (material == 1).any()
     assert bond[material == 2].all() and not bond[material != 2].any()
 
+
+@pytest.mark.parametrize("umask", [0o022, 0o077])
+def test_checkpoint_gets_the_mode_of_the_umask(tmp_path, umask):
+    """A checkpoint is as readable as any file the user writes: 0666 less the umask (the
+    atomic write's temporary file is 0600; it was left so)."""
+    old = os.umask(umask)
+    try:
+        path = save_model(jointed(disc=False), tmp_path / "run.npz")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
+    assert not list(tmp_path.glob(".run.npz.*"))

@@ -1,6 +1,8 @@
 """VTU output: round trip through meshio (cells, cell data per kind), excavation, discs,
 and the .pvd time series."""
 
+import os
+import stat
 import warnings
 import xml.etree.ElementTree as ET
 
@@ -145,3 +147,17 @@ def test_series_writes_files_and_pvd(model, tmp_path):
     assert not list(folder.glob(".*"))               # no temporary files left behind
     with pytest.warns(RuntimeWarning, match="does not advance"):
         write_series(m, folder, name="run")
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
+def test_files_get_the_mode_of_the_umask(model, tmp_path, umask):
+    """VTU and PVD files are as readable as any file the user writes: 0666 less the
+    umask (the atomic write's temporary file is 0600; they were left so)."""
+    old = os.umask(umask)
+    try:
+        series = VTUSeries(tmp_path, name="run")
+        vtu = series.write(model)
+        modes = {p.suffix: stat.S_IMODE(p.stat().st_mode) for p in (vtu, series.pvd)}
+    finally:
+        os.umask(old)
+    assert modes == {".vtu": 0o666 & ~umask, ".pvd": 0o666 & ~umask}

@@ -1,6 +1,8 @@
 """Figures: every option draws and returns an Axes, one polygon per live block, force
 widths in proportion to fn, joint markers that match the contact flags, histories."""
 
+import os
+import stat
 import warnings
 
 import matplotlib
@@ -160,3 +162,15 @@ def test_plot_history_of_model_result_and_array(model):
     assert ax.get_yscale() == "log"
     second = [line for line in ax.get_lines() if line.get_label() == "stage 2"][0]
     np.testing.assert_array_equal(second.get_xdata(), np.arange(41, 81))
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077])
+def test_saved_figure_gets_the_mode_of_the_umask(model, tmp_path, umask):
+    """A PNG is as readable as any file the user writes: 0666 less the umask."""
+    ax = plot(model)
+    old = os.umask(umask)
+    try:
+        path = save_figure(ax, tmp_path / "blocks.png")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
