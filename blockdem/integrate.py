@@ -7,8 +7,10 @@ Central differences (velocities at half steps, positions at whole steps):
 
 with Cundall's local damping for static solutions: each component of the unbalanced
 force is reduced by alpha * |F| in the direction opposing the velocity (Cundall 1987;
-UDEC's default alpha = 0.8).  With alpha = 0 and no dashpots the scheme conserves
-energy to second order in dt.
+UDEC's default alpha = 0.8).  Taken on the global x and y components, as UDEC does, it
+depends on how the scene is oriented; DampingMode.VELOCITY applies alpha * |F| against
+the velocity instead, which turns with the scene.  With alpha = 0 and no dashpots the
+scheme conserves energy to second order in dt.
 
 Sleeping (`Sleep`): a free block whose unbalanced force and speed stay below thresholds
 for `steps` steps in a row stops being integrated (it keeps its place, velocity zero),
@@ -18,6 +20,7 @@ that moves, an excavation, a boundary load or a change of gravity pushes its unb
 force above WAKE_FACTOR x the sleeping threshold.
 """
 
+import enum
 from collections import namedtuple
 from dataclasses import dataclass
 
@@ -78,14 +81,34 @@ class Sleep:
             raise BlockdemError(f"Sleep: steps = {self.steps!r}; allowed: a whole number >= 1")
 
 
+class DampingMode(enum.IntEnum):
+    """Direction of the local damping force of a block (Model.damping_mode)."""
+
+    GLOBAL = 0      # each of x and y opposes its velocity component, as UDEC: not
+                    # rotation-invariant (a scene built rotated damps differently)
+    VELOCITY = 1    # alpha |F| opposite to the velocity: rotation-invariant
+
+
+_VELOCITY = int(DampingMode.VELOCITY)
+
+
+def damping_mode(name):
+    """DampingMode of Model.damping_mode's name, "global" or "velocity"."""
+    try:
+        return DampingMode[name.upper()]
+    except (AttributeError, KeyError):
+        raise BlockdemError(f"Model.damping_mode = {name!r}; allowed: "
+                            f"{', '.join(repr(m.name.lower()) for m in DampingMode)}") from None
+
+
 # Sleep's thresholds for one step: force (N), speed (m/s), steps (0: sleeping off).
 SleepLimits = namedtuple("SleepLimits", ("force", "speed", "steps"))
 AWAKE = SleepLimits(0.0, 0.0, 0)
 
 
 @njit(cache=True, parallel=True)
-def integrate(blocks, ext_force, ext_moment, inv_mass, inv_inertia, gravity, dt, alpha, energy,
-              sleep):
+def integrate(blocks, ext_force, ext_moment, inv_mass, inv_inertia, gravity, dt, alpha, mode,
+              energy, sleep):
     """Advance every block one step in place; returns (max unbalanced force of the
     awake blocks (N), mean applied force (N), max unbalanced force of the sleeping
     blocks (N)) over free blocks not falling (DETACHED): the parts of the static ratio.
@@ -94,7 +117,10 @@ def integrate(blocks, ext_force, ext_moment, inv_mass, inv_inertia, gravity, dt,
     (the summed contact loads), mass, reach and flags are read.  ext_force: float64[n, 2]
     (N), ext_moment: float64[n] (N m) boundary loads; inv_mass, inv_inertia: float64[n],
     the blocks' own or those of a mass-scaled solve; gravity: float64[2] (m/s^2); dt: s;
-    alpha: local damping fraction in [0, 1).  Fixed blocks keep their prescribed
+    alpha: local damping fraction in [0, 1); mode: int DampingMode, its direction:
+    GLOBAL opposes each of Fx, Fy by alpha |Fx|, alpha |Fy| against the sign of that
+    velocity component, VELOCITY applies alpha |F| against the velocity (the same
+    magnitude, turned with the scene).  Fixed blocks keep their prescribed
     velocity; HOLD_X / HOLD_Y blocks (rollers) keep that velocity component, HOLD_SPIN
     blocks their spin.
     An unbalanced moment counts as the force |M| / reach, so a block that is balanced in
@@ -178,8 +204,15 @@ def integrate(blocks, ext_force, ext_moment, inv_mass, inv_inertia, gravity, dt,
         dy = 0.0
         dm = 0.0
         if alpha > 0.0:
-            dx = -alpha * abs(fx) * np.sign(vel[i, 0])
-            dy = -alpha * abs(fy) * np.sign(vel[i, 1])
+            if mode == _VELOCITY:
+                speed = np.sqrt(vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1])
+                if speed > 0.0:
+                    scale = -alpha * np.sqrt(fx * fx + fy * fy) / speed
+                    dx = scale * vel[i, 0]
+                    dy = scale * vel[i, 1]
+            else:
+                dx = -alpha * abs(fx) * np.sign(vel[i, 0])
+                dy = -alpha * abs(fy) * np.sign(vel[i, 1])
             dm = -alpha * abs(m) * np.sign(omega[i])
         v0x = vel[i, 0]
         v0y = vel[i, 1]

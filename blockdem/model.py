@@ -26,8 +26,8 @@ from .contact.lifecycle import SKIN_FRACTION, ContactLifecycle
 from .energy import Ledger, account, in_play, new_ledger
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
 from .geometry import as_polygons_and_shapes, first_overlap
-from .integrate import (AWAKE, SAFETY_FACTOR, WAKE_FACTOR, Sleep, SleepLimits, integrate,
-                        mass_scaling, stable_dt)
+from .integrate import (AWAKE, SAFETY_FACTOR, WAKE_FACTOR, Sleep, SleepLimits, damping_mode,
+                        integrate, mass_scaling, stable_dt)
 from .laws import coulomb, gather_forces
 from .materials import Coulomb, JointColumn, Rock, checked_joints, joint_table
 from .progress import Stepping
@@ -72,9 +72,10 @@ class Model(Stages, Readout):
     cohesion or tension also bonds that joint's closed contacts, broken ones included.
 
     Settings that can be changed between runs: damping (cycle's local damping),
-    viscous (contact dashpots), threads, progress, dt, and sleep (None, or a bd.Sleep:
-    blocks at rest stop being integrated until a load or a neighbour moves them; see
-    Model.asleep).
+    damping_mode (its direction: "global" x and y, as UDEC, or "velocity", which turns
+    with the scene), viscous (contact dashpots), threads, progress, dt, and sleep (None,
+    or a bd.Sleep: blocks at rest stop being integrated until a load or a neighbour
+    moves them; see Model.asleep).
     """
 
     def __init__(self, gravity=(0.0, -9.81), joint=None, rounding=None):
@@ -89,6 +90,7 @@ class Model(Stages, Readout):
         if not isinstance(self.joints[0], Coulomb):
             raise BlockdemError(f"Model.joint must be a bd.Coulomb, got {type(joint).__name__}")
         self.damping = 0.0          # local damping fraction used by cycle()
+        self.damping_mode = "global"  # local damping on x and y, or "velocity"
         self.progress = None        # progress bars: True, False, None (long loops on a tty)
         self.threads = None         # threads of the parallel kernels; None: by model size
         self.viscous = 0.0          # critical damping ratio of contact dashpots
@@ -536,7 +538,7 @@ class Model(Stages, Readout):
         b, c, table, clock = self._blocks, self._contacts, self._table(), self._clock
         if inv_mass is None:
             inv_mass, inv_inertia = b.inv_mass, b.inv_inertia
-        rule = self._sleep_rule()
+        rule, mode = self._sleep_rule(), damping_mode(self.damping_mode)
         # 1-2. contacts: broad phase when some block may have closed the skin since the
         # last one, then the narrow phase: this step's contacts, continuing the histories
         self._lifecycle.update(b, c, table, 0 if rule is None else rule.steps, clock)
@@ -552,7 +554,7 @@ class Model(Stages, Readout):
         # 5. external loads, and integrate motion
         ext_force, ext_moment = self._external_loads()
         worst, applied, worst_asleep = integrate(blocks, ext_force, ext_moment, inv_mass,
-                                                 inv_inertia, self.gravity, dt, alpha,
+                                                 inv_inertia, self.gravity, dt, alpha, mode,
                                                  self._ledger, sleep)
         self._applied = applied
         self._lifecycle.place_vertices(b)
@@ -664,9 +666,9 @@ class Model(Stages, Readout):
     # Model gains one that is not here, so a checkpoint can never silently drop state.
     # Not saved: the rollback state (every entry point renews it), display and timing
     # choices, and what is derived again (the joint table, the sleeping cap of a solve).
-    STATE_SAVED = ("gravity", "rounding", "joints", "damping", "viscous", "sleep", "time",
-                   "step", "_blocks", "_contacts", "_lifecycle", "_user_dt", "_ratio",
-                   "_applied", "_histories", "_insitu", "_relax", "_ledger")
+    STATE_SAVED = ("gravity", "rounding", "joints", "damping", "damping_mode", "viscous",
+                   "sleep", "time", "step", "_blocks", "_contacts", "_lifecycle", "_user_dt",
+                   "_ratio", "_applied", "_histories", "_insitu", "_relax", "_ledger")
     STATE_SKIPPED = ("_good", "progress", "threads", "_stage_times", "_clock", "_table_key",
                      "_table_cache", "_sleep_cap", "_ratio_awake")
 
@@ -695,6 +697,7 @@ class Model(Stages, Readout):
             if value is not None:
                 arrays[name] = np.float64(value)
         meta["joints"] = [dataclasses.asdict(joint) for joint in self.joints]
+        meta["damping_mode"] = damping_mode(self.damping_mode).name.lower()
         rule = self._sleep_rule()
         meta["sleep"] = None if rule is None else dataclasses.asdict(rule)
         meta["insitu"] = self._insitu is not None
@@ -732,6 +735,7 @@ class Model(Stages, Readout):
             model._ledger = data["ledger"]
             model.time, model.step = float(data["time"]), int(data["step"])
             model.damping, model.viscous = float(data["damping"]), float(data["viscous"])
+            model.damping_mode = meta.get("damping_mode", "global")
             model._ratio, model._applied = float(data["ratio"]), float(data["applied"])
             model.rounding = float(data["rounding"]) if meta["rounding"] else None
             model._user_dt = float(data["user_dt"]) if meta["user_dt"] else None

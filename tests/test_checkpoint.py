@@ -354,3 +354,21 @@ def test_checkpoint_gets_the_mode_of_the_umask(tmp_path, umask):
         os.umask(old)
     assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
     assert not list(tmp_path.glob(".run.npz.*"))
+
+
+def test_damping_mode_kept_and_continued_bit_identical(tmp_path):
+    """damping_mode = "velocity" goes into the checkpoint, and a damped run continued
+    from it matches the one never saved."""
+    def build():
+        model = jointed()
+        model.damping, model.damping_mode = 0.8, "velocity"
+        return model
+
+    reference = build()
+    reference.cycle(K + N)
+    model = build()
+    model.cycle(K)
+    loaded = load_model(save_model(model, tmp_path / "run.npz"))
+    assert loaded.damping_mode == "velocity"
+    loaded.cycle(N)
+    assert_identical(loaded, reference)
