@@ -14,6 +14,10 @@ ones are new.
 Most steps change the contacts of only a few candidates (a corner-corner touch where
 four blocks meet passing from one side to the other): patch_contacts then updates
 those rows in place, by the same rules, instead of compacting all of them anew.
+
+A joint whose law gains cohesion or tension between steps bonds its closed contacts
+once, when the joint table is rebuilt (bond_strengthened, through
+ContactLifecycle.strengthened).
 """
 
 import numpy as np
