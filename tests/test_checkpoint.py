@@ -2,6 +2,8 @@
 the model run k + N steps without a stop; histories keep their rows; a newer format,
 a damaged file or a crash while writing fail clearly and leave nothing half-written."""
 
+import os
+import stat
 import warnings
 
 import numpy as np
@@ -308,3 +310,65 @@ def test_model_methods(tmp_path):
     loaded = bd.Model.load(tmp_path / "run.npz")
     assert isinstance(loaded, bd.Model)
     assert_same_state(model, loaded)
+
+
+def test_equal_joint_laws_stay_apart_and_changes_after_load_bond(tmp_path):
+    """Two equal laws are two entries in model.joints and stay two in a checkpoint, each
+    with its blocks; a law given cohesion after the load bonds its joint's contacts in
+    the loaded model as in one never saved (same rows, bit for bit), the other joint's
+    contacts stay unbonded."""
+    def build():
+        model = jointed(disc=False)
+        law = model.joints[0]
+        left, right = bd.Coulomb(**vars(law)), bd.Coulomb(**vars(law))
+        model.add_block([(-1, 3), (1, 3), (1, 4), (-1, 4)], joint=left)
+        model.add_block([(3, 3), (5, 3), (5, 4), (3, 4)], joint=right)
+        return model
+
+    reference = build()
+    reference.cycle(K)
+    model = build()
+    model.cycle(K)
+    loaded = load_model(save_model(model, tmp_path / "run.npz"))
+    assert len(loaded.joints) == 3 and loaded.joints[1] == loaded.joints[2]
+    assert loaded.joints[1] is not loaded.joints[2]
+    bonded = bd.Coulomb(kn=1e9, ks=1e8, friction=30.0, cohesion=1e5, tension=1e5)
+    for m in (reference, loaded):
+        m.joints[2] = bonded
+        m.cycle(N)
+    assert_identical(loaded, reference)
+    material = loaded.export_state()["arrays"]["contacts.material"]
+    bond = loaded.contacts.has(bd.ContactState.BONDED)
+    assert (material == 2).any() and (material == 1).any()
+    assert bond[material == 2].all() and not bond[material != 2].any()
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077])
+def test_checkpoint_gets_the_mode_of_the_umask(tmp_path, umask):
+    """A checkpoint is as readable as any file the user writes: 0666 less the umask (the
+    atomic write's temporary file is 0600; it was left so)."""
+    old = os.umask(umask)
+    try:
+        path = save_model(jointed(disc=False), tmp_path / "run.npz")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
+    assert not list(tmp_path.glob(".run.npz.*"))
+
+
+def test_damping_mode_kept_and_continued_bit_identical(tmp_path):
+    """damping_mode = "velocity" goes into the checkpoint, and a damped run continued
+    from it matches the one never saved."""
+    def build():
+        model = jointed()
+        model.damping, model.damping_mode = 0.8, "velocity"
+        return model
+
+    reference = build()
+    reference.cycle(K + N)
+    model = build()
+    model.cycle(K)
+    loaded = load_model(save_model(model, tmp_path / "run.npz"))
+    assert loaded.damping_mode == "velocity"
+    loaded.cycle(N)
+    assert_identical(loaded, reference)
