@@ -35,6 +35,7 @@ from .readout import Readout, _readonly
 from .results import ContactTable, History, SolveResult
 from .stages import InsituField, Relaxation, Stages
 from .state import BlockFlag, Blocks, Contacts, ContactState
+from .verdict import CHECK_EVERY, REST_FRACTION, Cores, Watch
 
 __all__ = ["ContactTable", "History", "Model", "SolveResult"]
 
@@ -51,10 +52,6 @@ ENERGY_CHECK_EVERY = 100
 PARALLEL_MIN_BLOCKS = 2000
 # Loops shorter than this show no progress bar unless asked to.
 PROGRESS_MIN_STEPS = 2000
-# Steps between checks for blocks that fall or slide away.
-DETACH_CHECK_EVERY = 100
-# Checks in a row with a growing speed that mark a moving block as sliding away.
-RUNAWAY_CHECKS = 5
 
 
 class Model(Stages, Readout):
@@ -358,25 +355,33 @@ class Model(Stages, Readout):
         self._finish(stepping)
 
     def solve(self, ratio=1e-5, max_steps=200_000, damping=0.8, moved=None, scaling=True,
-              progress=None):
+              progress=None, rest=None):
         """Cycle to static equilibrium with local damping until the ratio of the largest
-        unbalanced force to the mean applied force falls below `ratio`, or `max_steps`
-        is reached (then a warning says so and the result reports it).
+        unbalanced force to the mean applied force falls below `ratio` and every block
+        moved less than `rest` (m) over the last check window (verdict.CHECK_EVERY
+        steps), or `max_steps` is reached (then a warning says so and the result reports
+        it).  rest: default verdict.REST_FRACTION (1e-5) of the median block size.
 
-        Blocks that run away, losing every contact and speeding up, or moving more than
-        `moved` and speeding up check after check (RUNAWAY_CHECKS x DETACH_CHECK_EVERY
-        steps), are reported as falling and left out of the ratio, so that the rest of
-        the model can still reach equilibrium.
-        `moved` (m) is the displacement that counts a block as moved in the report;
-        default 1 % of the median block size.  `scaling` gives blocks smaller than the
-        median extra inertia (integrate.mass_scaling), so the step is set by typical
-        blocks: the equilibrium reached is the same, the path to it is not physical
-        (use run() for dynamics).  Returns a SolveResult, the stage report.
+        Blocks that run away (moving more window after window, or with no loaded
+        contact) are reported as falling or sliding away and left out of the ratio and
+        the rest test, so that the rest of the model can still reach equilibrium: a
+        block held when the solve starts once it has moved more than `moved`, one placed
+        in the air once its path is clear for its own size (it must land and settle
+        when a support is nearer), or once it has moved that far.  Which blocks fall is
+        decided afresh in each solve (verdict.Watch); a falling block that comes to rest
+        rejoins the ratio.  `moved` (m): the displacement that counts a block as moved
+        in the report; default 1 % of the median block size.  `scaling` gives
+        blocks smaller than the median extra inertia (integrate.mass_scaling), so the
+        step is set by typical blocks: the equilibrium reached is the same, the path to
+        it is not physical (use run() for dynamics).  Returns a SolveResult, the stage
+        report (its .verdict says what holds and what falls).
         progress: show a progress bar with the ratio (None: when standard error is a
         terminal); Ctrl-C stops at the end of a step, model intact (KeyboardInterrupt).
         """
         if not (math.isfinite(_real(ratio)) and _real(ratio) > 0):
             raise BlockdemError(f"solve(ratio={ratio!r}) needs a ratio > 0")
+        if rest is not None and not (math.isfinite(_real(rest)) and _real(rest) > 0):
+            raise BlockdemError(f"solve(rest={rest!r}) needs a distance > 0 (m)")
         alpha = _fraction("damping", damping)
         b = self._blocks
         dt = self.dt
@@ -390,9 +395,12 @@ class Model(Stages, Readout):
         self._keep_good()
         start = b.pos.copy()
         self._contacts.state &= ~int(ContactState.SLIPPED | ContactState.OPENED)
+        b.flags &= ~int(BlockFlag.DETACHED)
         history = np.empty(max_steps)
-        watch = None
-        moved = self._moved_threshold() if moved is None else moved
+        size = self._median_size()
+        moved = 0.01 * size if moved is None else moved
+        watch = Watch(b.pos, b.angle, b.load, b.reach, np.sqrt(b.area), moved,
+                      REST_FRACTION * size if rest is None else float(rest))
         steps = 0
         converged = False
         self._sleep_cap = None
@@ -403,63 +411,58 @@ class Model(Stages, Readout):
                     self._cycle(dt, alpha, inv_mass, inv_inertia)
                     history[steps] = self._ratio
                     steps += 1
-                    converged = self._ratio < ratio and self._relax is None
+                    converged = (self._ratio < ratio and self._relax is None and watch.at_rest(
+                        steps, b.pos, b.angle, (b.flags & int(BlockFlag.FIXED | BlockFlag.REMOVED
+                                                             | BlockFlag.DETACHED)) == 0))
                     if (not converged and self._sleep_cap is None and self._relax is None
                             and self._ratio_awake < ratio and self._sleep_rule() is not None):
                         # the awake blocks are balanced: wake the sleepers, which must now
                         # settle below the target too (sleeping below a quarter of it)
                         self._wake()
                         self._sleep_cap = ratio / (2.0 * WAKE_FACTOR)
-                    if steps % DETACH_CHECK_EVERY == 0:
-                        watch = self._mark_detached(watch, start, moved)
+                    if steps % CHECK_EVERY == 0 and not converged:
+                        self._mark_detached(watch, steps)
                     if stepping.tick(self.time, self._ratio):
                         break
         finally:
             self._sleep_cap = None
         self._finish(stepping)
-        result = self._report(converged, steps, ratio, history[:steps], start, moved)
+        result = self._report(converged, steps, ratio, history[:steps], start, moved, watch)
         if not converged:
             warnings.warn(f"Model.solve: {result}", RuntimeWarning, stacklevel=2)
         return result
 
-    def _mark_detached(self, watch, start, moved):
-        """Flag blocks that run away: free blocks with no loaded contact whose speed grew
-        since the last check (falling), or whose speed grew at RUNAWAY_CHECKS checks in
-        a row after moving more than `moved` (sliding away, accelerating under the
-        damped unbalanced force).  They leave the ratio; the flag clears when a block
-        slows down again (it landed).  watch: (last speed, rises in a row) or None."""
+    def _mark_detached(self, watch, step):
+        """Close a check window of a solve (verdict.Watch.check): blocks found falling or
+        sliding away leave the ratio (DETACHED), and rejoin it once they come to rest."""
         b = self._blocks
-        speed = np.hypot(b.vel[:, 0], b.vel[:, 1])
-        if watch is None or len(watch[0]) != len(speed):
-            return speed, np.zeros(len(speed), dtype=np.int64)
-        last, rises = watch
         free = (b.flags & int(BlockFlag.FIXED | BlockFlag.REMOVED)) == 0
-        rising = free & (speed > last)
-        rises = np.where(rising, rises + 1, 0)
-        loose = b.load == 0.0
-        travelled = np.hypot(*(b.pos - start).T) > moved
-        away = rising & (loose | ((rises >= RUNAWAY_CHECKS) & travelled))
-        b.flags[away] |= int(BlockFlag.DETACHED)
-        b.flags[free & ~rising & ~loose] &= ~int(BlockFlag.DETACHED)
-        return speed, rises
+        cores = Cores(b.vert_start, b.core_local, b.core_world, b.radius,
+                      (b.flags & int(BlockFlag.REMOVED)) == 0)
+        found, settled = watch.check(step, b.pos, b.angle, b.load, free, cores)
+        b.flags[found] |= int(BlockFlag.DETACHED)
+        b.flags[settled] &= ~int(BlockFlag.DETACHED)
 
-    def _moved_threshold(self):
-        """1 % of the median size of the live blocks (m)."""
+    def _median_size(self):
+        """The median size (square root of the area) of the live blocks (m)."""
         b = self._blocks
         live = (b.flags & int(BlockFlag.REMOVED)) == 0
-        return 0.01 * float(np.median(np.sqrt(b.area[live]))) if live.any() else 0.0
+        return float(np.median(np.sqrt(b.area[live]))) if live.any() else 0.0
 
-    def _report(self, converged, steps, target, history, start, moved):
+    def _report(self, converged, steps, target, history, start, moved, watch):
         b, c = self._blocks, self._contacts
         live = (b.flags & int(BlockFlag.REMOVED)) == 0
         travel = np.where(live, np.hypot(*(b.pos - start).T), 0.0)
+        falling = np.flatnonzero(watch.away & live)
         return SolveResult(
             converged=converged, steps=steps, ratio=self._ratio, target=target,
             ratio_history=history.copy(), max_displacement=float(travel.max(initial=0.0)),
-            moved=np.flatnonzero(travel > moved),
-            falling=np.flatnonzero(b.flags & int(BlockFlag.DETACHED)),
+            moved=np.flatnonzero(travel > moved), falling=falling,
             slipped=np.flatnonzero(c.state & int(ContactState.SLIPPED)),
-            opened=np.flatnonzero(c.state & int(ContactState.OPENED)))
+            opened=np.flatnonzero(c.state & int(ContactState.OPENED)),
+            sliding=np.flatnonzero(watch.sliding & live), distance=travel[falling],
+            rest=watch.rest, free=int(np.count_nonzero(
+                (b.flags & int(BlockFlag.FIXED | BlockFlag.REMOVED)) == 0)))
 
     def history(self, name, fn, every=10):
         """Record fn(model) every `every` steps under `name`; returns the History (also

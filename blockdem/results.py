@@ -6,20 +6,33 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import BlockdemError
+from .verdict import CHECK_EVERY
+
+# Falling blocks a verdict names one by one; more are counted.
+VERDICT_NAMES = 10
 
 
 @dataclass(frozen=True)
 class SolveResult:
     """What one `Model.solve` (one stage) did.
 
-    converged: ratio fell below target      steps: steps taken; ratio: final ratio
-    ratio_history: ratio after every step   max_displacement: m, largest block
-                                            displacement during the stage
+    converged: the blocks that do not fall are in equilibrium: the ratio fell below
+               target and each of them moved less than `rest` (m) over the last check
+               window (verdict.CHECK_EVERY steps)
+    steps: steps taken; ratio: final ratio; ratio_history: ratio after every step
+    max_displacement: m, largest block displacement during the stage
     moved: ids of blocks that moved more than the threshold during the stage
-    falling: ids of blocks that fall (no contact, speeding up) or slide away (speeding
-             up check after check): the unstable key blocks
+    falling: ids of blocks that fell or slid away during the stage (verdict.Watch: they
+             ran away, moving more window after window, with a clear path for their own
+             size or after moving that far); left out of the ratio while they move.
+             sliding: those of them that touched something when found (they slide or
+             topple away; the others fall)
+    distance: m, how far each block of `falling` moved during the stage (speeds inside
+              a mass-scaled solve are not physical; distances are)
+    free: how many free blocks the model has (falling ones included)
     slipped, opened: ids of contacts (rows of Model.contacts) that slipped or opened
                      during the stage
+    verdict: one sentence naming what holds and what falls
     """
 
     converged: bool
@@ -32,11 +45,39 @@ class SolveResult:
     falling: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     slipped: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     opened: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    sliding: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    distance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    rest: float = 0.0
+    free: int = 0
 
     @property
     def stable(self):
         """Equilibrium reached and no block falling."""
         return self.converged and len(self.falling) == 0
+
+    @property
+    def verdict(self):
+        """What holds and what falls, in a sentence: "equilibrium: ...", "N blocks fall;
+        the rest is in equilibrium: ..." or "NOT in equilibrium: ..."."""
+        n = len(self.falling)
+        held = (f"ratio {self.ratio:.3g} (target {self.target:.3g}) after {self.steps} "
+                f"steps, every block moved less than {self.rest:.3g} m over the last "
+                f"{CHECK_EVERY} steps")
+        lost = ""
+        if n:
+            how = dict.fromkeys(np.asarray(self.sliding).tolist(), "slides")
+            lost = (f"{n} block{'s' if n > 1 else ''} fall{'' if n > 1 else 's'}: " + ", ".join(
+                f"{int(i)} {how.get(int(i), 'falls')} {d:.3g} m"
+                for i, d in list(zip(self.falling, self.distance))[:VERDICT_NAMES])
+                + (", ..." if n > VERDICT_NAMES else ""))
+        if not self.converged:
+            return (f"NOT in equilibrium (step cap hit): ratio {self.ratio:.3g} (target "
+                    f"{self.target:.3g}) after {self.steps} steps" + (f"; {lost}" if n else ""))
+        if not n:
+            return f"equilibrium: {held}"
+        if self.free == n:
+            return f"{lost}; no other block is free to move"
+        return f"{lost}; the rest is in equilibrium: {held}"
 
     def __str__(self):
         verdict = "converged" if self.converged else "NOT converged (step cap hit)"

@@ -1,0 +1,161 @@
+"""The verdict of a static solve: which blocks fall or slide away, and whether the rest
+has stopped moving.
+
+Model.solve shows a Watch the blocks every CHECK_EVERY steps (a check window) and asks
+it, once the ratio is below the target, whether every other block is at rest; the
+Watch works over plain block arrays and keeps what it learns for one solve only.
+SolveResult (results.py) reports what it found.
+"""
+
+from collections import namedtuple
+
+import numpy as np
+import shapely
+
+# Steps of a check window.
+CHECK_EVERY = 100
+# Windows in a row in which a block moved more than in the one before: it runs away;
+# fewer for one that has no loaded contact at the checks (a bounce lasts one window).
+RUNAWAY_CHECKS = 5
+LOOSE_CHECKS = 2
+# A block that nothing held when the solve started falls or slides away once it runs
+# away with a clear path for this multiple of its own size (the square root of its
+# area), or once it has moved that far: one that drops onto a support nearer than
+# that lands first, and must settle.
+AWAY_SIZES = 1.0
+# Poses along that path at which the block is placed to look for what it would meet.
+PATH_POSES = 8
+# Default of solve's `rest`: the most a block may move over a check window for the
+# solve to call it at rest, as a fraction of the median block size.
+REST_FRACTION = 1e-5
+
+# The blocks' rounded cores (Blocks' CSR vertex arrays): vert_start int64[n + 1],
+# core_local and core_world float64[m, 2] (m), radius float64[n] (m) their rounding,
+# live bool[n] the blocks not removed.
+Cores = namedtuple("Cores", ("vert_start", "core_local", "core_world", "radius", "live"))
+
+
+class Watch:
+    """What the free blocks of one solve do, check window by check window.
+
+    pos: float64[n, 2] (m), angle: float64[n] (rad), load: float64[n] (N, the contact
+    force on each block: 0 when nothing holds it): the blocks where the solve starts;
+    reach: float64[n] (m), the farthest point of each block from its centroid; size:
+    float64[n] (m), each block's own size; moved: m, the least a block must have moved
+    to be found running away; rest: m, the most a block at rest moves over a window.
+    A block's motion over a window is the most any point of it moved: its centroid's
+    displacement plus reach x rotation.
+
+    After each check: `away` (bool[n]) marks the blocks found falling or sliding away in
+    this solve, `sliding` those of them that touched something when found (they slide
+    or topple; the others fall), `out` those that have not come to rest since (left out
+    of the ratio), and `moving` the blocks not at rest over the window.
+    """
+
+    def __init__(self, pos, angle, load, reach, size, moved, rest):
+        n = len(pos)
+        self.start = pos.copy()
+        self.held = load > 0.0                  # had a loaded contact at the start
+        self.last, self.last_angle = pos.copy(), angle.copy()
+        self.reach, self.size, self.moved, self.rest = reach, size, float(moved), float(rest)
+        self.window = np.zeros(n)               # motion over the last whole window (m)
+        self.rises = np.zeros(n, dtype=np.int64)  # windows in a row of growing motion
+        self.loose = np.zeros(n, dtype=bool)    # no loaded contact at the last check
+        self.away = np.zeros(n, dtype=bool)
+        self.sliding = np.zeros(n, dtype=bool)
+        self.out = np.zeros(n, dtype=bool)
+        self.moving = np.zeros(n, dtype=bool)
+        self.checked = 0                        # step of the last check
+        self.failed = -1                        # window in which at_rest last said no
+
+    def motion(self, pos, angle):
+        """float64[n] (m): the most any point of each block moved since the last check."""
+        return np.hypot(*(pos - self.last).T) + self.reach * np.abs(angle - self.last_angle)
+
+    def travel(self, pos):
+        """float64[n] (m): how far each centroid moved since the solve started."""
+        return np.hypot(*(pos - self.start).T)
+
+    def check(self, step, pos, angle, load, free, cores):
+        """Close the window ending at `step`; returns (found, settled): bool[n], the
+        blocks found falling or sliding away now, and those left out that have come to
+        rest (they rejoin the ratio).  load: float64[n] (N), the contact force on each
+        block (0: nothing holds it); free: bool[n], live blocks that are not fixed;
+        cores: Cores, for the paths ahead.
+
+        A block runs away when its motion grows at RUNAWAY_CHECKS windows in a row,
+        or at LOOSE_CHECKS with no loaded contact at this check and the last one.  One
+        that runs away and has moved more than `moved` is found falling (or sliding
+        away, when it touches something) if it was held at the start: it lost its
+        support.  One that was not (placed in the air, or falling already) is followed
+        until it lands: it is found once nothing lies within AWAY_SIZES of its size
+        along the path its motion of the last window carries on (clear_ahead), or once
+        it has moved that far."""
+        w = self.motion(pos, angle)
+        shift, turn = pos - self.last, angle - self.last_angle
+        self.moving = free & (w >= self.rest)
+        loose = load == 0.0
+        growing = self.moving & (w > self.window)
+        self.rises = np.where(growing, self.rises + 1, 0)
+        running = growing & ((self.rises >= RUNAWAY_CHECKS)
+                             | ((self.rises >= LOOSE_CHECKS) & loose & self.loose))
+        travel = self.travel(pos)
+        ahead = AWAY_SIZES * self.size
+        found = running & ~self.out & (travel > self.moved)
+        near = np.flatnonzero(found & ~self.held & (travel <= ahead))
+        if near.size:
+            found[near] = clear_ahead(near, pos, angle, shift, turn, w, ahead, cores)
+        self.sliding |= found & ~loose
+        self.away |= found
+        settled = self.out & free & ~self.moving & ~loose
+        self.out = (self.out | found) & ~settled
+        self.window, self.loose, self.checked = w, loose, step
+        self.last[:], self.last_angle[:] = pos, angle
+        return found, settled
+
+    def at_rest(self, step, pos, angle, counted):
+        """Whether every block of `counted` (bool[n]) moved less than `rest` over the
+        window: the part of it since the last check, scaled to a whole window.  A no is
+        kept until the next check (so that a slow block costs one look a window)."""
+        if step // CHECK_EVERY == self.failed:
+            return False
+        scale = CHECK_EVERY / max(step - self.checked, 1)
+        still = not np.any(self.motion(pos, angle)[counted] * scale >= self.rest)
+        if not still:
+            self.failed = step // CHECK_EVERY
+        return still
+
+
+def clear_ahead(ids, pos, angle, shift, turn, motion, distance, cores):
+    """bool[k]: for each block of ids (int64[k]), whether the motion of its last window
+    (shift float64[n, 2] m, turn float64[n] rad; motion float64[n] m, the most a point
+    of it moved), carried on until a point of it has moved distance[i] (m), keeps its
+    rounded core farther than half the two roundings from every other live block's
+    core.  A support it slides on stays at the sum of the roundings; a block in the
+    way would be reached.
+
+    The path is PATH_POSES + 1 poses of the block; the hulls of each pose with the
+    next, of the core's vertices, are the ground it sweeps."""
+    start, local, world, radius, live = cores
+    low = np.minimum.reduceat(world, start[:-1])
+    high = np.maximum.reduceat(world, start[:-1])
+    clear = np.ones(len(ids), dtype=bool)
+    for k, i in enumerate(ids):
+        t = np.linspace(0.0, distance[i] / motion[i], PATH_POSES + 1)[:, None]
+        c, s = np.cos(angle[i] + t * turn[i]), np.sin(angle[i] + t * turn[i])
+        v = local[start[i]:start[i + 1]]
+        poses = np.stack([pos[i, 0] + t * shift[i, 0] + c * v[:, 0] - s * v[:, 1],
+                          pos[i, 1] + t * shift[i, 1] + s * v[:, 0] + c * v[:, 1]], axis=-1)
+        margin = radius[i] + radius.max()
+        lo, hi = poses.reshape(-1, 2).min(axis=0) - margin, poses.reshape(-1, 2).max(axis=0) + margin
+        near = np.flatnonzero(live & (low < hi).all(axis=1) & (high > lo).all(axis=1))
+        near = near[near != i]
+        if not near.size:
+            continue
+        swept = shapely.union_all([shapely.MultiPoint(np.concatenate(poses[p:p + 2])).convex_hull
+                                   for p in range(PATH_POSES)])
+        cores_near = [shapely.Point(world[start[j]]) if start[j + 1] - start[j] < 3
+                      else shapely.LinearRing(world[start[j]:start[j + 1]]) for j in near]
+        clear[k] = not np.any(shapely.distance(swept, cores_near)
+                              < 0.5 * (radius[i] + radius[near]))
+    return clear
