@@ -462,7 +462,8 @@ class Model(Stages, Readout):
             opened=np.flatnonzero(c.state & int(ContactState.OPENED)),
             sliding=np.flatnonzero(watch.sliding & live), distance=travel[falling],
             rest=watch.rest, free=int(np.count_nonzero(
-                (b.flags & int(BlockFlag.FIXED | BlockFlag.REMOVED)) == 0)))
+                (b.flags & int(BlockFlag.FIXED | BlockFlag.REMOVED)) == 0)),
+            unsettled=np.flatnonzero(watch.moving & live & ~watch.out))
 
     def history(self, name, fn, every=10):
         """Record fn(model) every `every` steps under `name`; returns the History (also

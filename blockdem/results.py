@@ -30,6 +30,8 @@ class SolveResult:
     distance: m, how far each block of `falling` moved during the stage (speeds inside
               a mass-scaled solve are not physical; distances are)
     free: how many free blocks the model has (falling ones included)
+    unsettled: ids of the other blocks that moved `rest` or more over the last check
+               window (what keeps a solve that hit its step cap from equilibrium)
     slipped, opened: ids of contacts (rows of Model.contacts) that slipped or opened
                      during the stage
     verdict: one sentence naming what holds and what falls
@@ -49,6 +51,7 @@ class SolveResult:
     distance: np.ndarray = field(default_factory=lambda: np.zeros(0))
     rest: float = 0.0
     free: int = 0
+    unsettled: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def stable(self):
@@ -71,8 +74,12 @@ class SolveResult:
                 for i, d in list(zip(self.falling, self.distance))[:VERDICT_NAMES])
                 + (", ..." if n > VERDICT_NAMES else ""))
         if not self.converged:
+            k = len(self.unsettled)
+            still = (f"; {k} block{'s' if k > 1 else ''} still moving ({self.rest:.3g} m or "
+                     f"more over the last {CHECK_EVERY} steps)" if k else "")
             return (f"NOT in equilibrium (step cap hit): ratio {self.ratio:.3g} (target "
-                    f"{self.target:.3g}) after {self.steps} steps" + (f"; {lost}" if n else ""))
+                    f"{self.target:.3g}) after {self.steps} steps{still}"
+                    + (f"; {lost}" if n else ""))
         if not n:
             return f"equilibrium: {held}"
         if self.free == n:
