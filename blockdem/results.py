@@ -23,10 +23,11 @@ class SolveResult:
     max_displacement: m, largest block displacement during the stage
     moved: ids of blocks that moved more than the threshold during the stage
     falling: ids of blocks that fell or slid away during the stage (verdict.Watch: they
-             ran away, moving more window after window, with a clear path for their own
-             size or after moving that far); left out of the ratio while they move.
-             sliding: those of them that touched something when found (they slide or
-             topple away; the others fall)
+             ran away, moving more window after window; one held when the stage began
+             once it moved more than the `moved` threshold, one placed in the air once
+             its path was clear for its own size or it moved that far); left out of the
+             ratio while they move.  sliding: those of them that touched something when
+             found (they slide or topple away; the others fall)
     distance: m, how far each block of `falling` moved during the stage (speeds inside
               a mass-scaled solve are not physical; distances are)
     free: how many free blocks the model has (falling ones included)

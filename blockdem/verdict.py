@@ -134,28 +134,53 @@ def clear_ahead(ids, pos, angle, shift, turn, motion, distance, cores):
     core.  A support it slides on stays at the sum of the roundings; a block in the
     way would be reached.
 
-    The path is PATH_POSES + 1 poses of the block; the hulls of each pose with the
-    next, of the core's vertices, are the ground it sweeps."""
+    The path is PATH_POSES + 1 poses of each block; the hulls of each pose with the
+    next, of the core's vertices, are the ground it sweeps.  All blocks at once, in
+    shapely's vectorised calls."""
     start, local, world, radius, live = cores
+    k = len(ids)
+    counts = start[ids + 1] - start[ids]
+    owner = np.repeat(np.arange(k), counts)                  # candidate of each vertex
+    vertex = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    vertex += np.repeat(start[ids], counts)
+    t = np.linspace(0.0, 1.0, PATH_POSES + 1) * (distance[ids] / motion[ids])[:, None]
+    t = t[owner]                                             # float64[m, poses] windows
+    turned = angle[ids][owner, None] + t * turn[ids][owner, None]
+    c, s = np.cos(turned), np.sin(turned)
+    x = (pos[ids][owner, 0, None] + t * shift[ids][owner, 0, None]
+         + c * local[vertex, 0, None] - s * local[vertex, 1, None])
+    y = (pos[ids][owner, 1, None] + t * shift[ids][owner, 1, None]
+         + s * local[vertex, 0, None] + c * local[vertex, 1, None])
+    # hull h = j * PATH_POSES + p: the vertices of candidate j at poses p and p + 1
+    hull_of = (owner[:, None] * PATH_POSES + np.arange(PATH_POSES)).ravel()
+    points = np.concatenate([np.stack([x[:, :-1], y[:, :-1]], axis=-1).reshape(-1, 2),
+                             np.stack([x[:, 1:], y[:, 1:]], axis=-1).reshape(-1, 2)])
+    order = np.argsort(np.tile(hull_of, 2), kind="stable")
+    hulls = shapely.convex_hull(shapely.multipoints(points[order],
+                                                    indices=np.tile(hull_of, 2)[order]))
+    # the cores of the live blocks within reach of any hull
     low = np.minimum.reduceat(world, start[:-1])
     high = np.maximum.reduceat(world, start[:-1])
-    clear = np.ones(len(ids), dtype=bool)
-    for k, i in enumerate(ids):
-        t = np.linspace(0.0, distance[i] / motion[i], PATH_POSES + 1)[:, None]
-        c, s = np.cos(angle[i] + t * turn[i]), np.sin(angle[i] + t * turn[i])
-        v = local[start[i]:start[i + 1]]
-        poses = np.stack([pos[i, 0] + t * shift[i, 0] + c * v[:, 0] - s * v[:, 1],
-                          pos[i, 1] + t * shift[i, 1] + s * v[:, 0] + c * v[:, 1]], axis=-1)
-        margin = radius[i] + radius.max()
-        lo, hi = poses.reshape(-1, 2).min(axis=0) - margin, poses.reshape(-1, 2).max(axis=0) + margin
-        near = np.flatnonzero(live & (low < hi).all(axis=1) & (high > lo).all(axis=1))
-        near = near[near != i]
-        if not near.size:
-            continue
-        swept = shapely.union_all([shapely.MultiPoint(np.concatenate(poses[p:p + 2])).convex_hull
-                                   for p in range(PATH_POSES)])
-        cores_near = [shapely.Point(world[start[j]]) if start[j + 1] - start[j] < 3
-                      else shapely.LinearRing(world[start[j]:start[j + 1]]) for j in near]
-        clear[k] = not np.any(shapely.distance(swept, cores_near)
-                              < 0.5 * (radius[i] + radius[near]))
+    margin = radius[ids].max() + radius.max()
+    reach_lo = np.stack([x.min(), y.min()]) - margin
+    reach_hi = np.stack([x.max(), y.max()]) + margin
+    near = np.flatnonzero(live & (low < reach_hi).all(axis=1) & (high > reach_lo).all(axis=1))
+    sizes = start[near + 1] - start[near]
+    discs, polygons = near[sizes < 3], near[sizes >= 3]
+    counts = start[polygons + 1] - start[polygons]
+    rows = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    rows += np.repeat(start[polygons], counts)
+    obstacles = np.concatenate([
+        shapely.linearrings(world[rows], indices=np.repeat(np.arange(len(polygons)), counts)),
+        shapely.points(world[start[discs]])]) if near.size else np.zeros(0, dtype=object)
+    block = np.concatenate([polygons, discs])
+    hull, other = shapely.STRtree(obstacles).query(hulls, predicate="dwithin",
+                                                   distance=0.5 * margin)
+    mover = ids[hull // PATH_POSES]
+    keep = block[other] != mover
+    hull, other, mover = hull[keep], other[keep], mover[keep]
+    hit = shapely.distance(hulls[hull], obstacles[other]) < 0.5 * (radius[mover]
+                                                                  + radius[block[other]])
+    clear = np.ones(k, dtype=bool)
+    clear[hull[hit] // PATH_POSES] = False
     return clear
