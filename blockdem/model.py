@@ -365,12 +365,12 @@ class Model(Stages, Readout):
         Blocks that run away (moving more window after window, or with no loaded
         contact) are reported as falling or sliding away and left out of the ratio and
         the rest test, so that the rest of the model can still reach equilibrium: a
-        block held when the solve starts once it has moved more than `moved`, one placed
-        in the air once its path is clear for its own size (it must land and settle
-        when a support is nearer), or once it has moved that far.  Which blocks fall is
-        decided afresh in each solve (verdict.Watch); a falling block that comes to rest
-        rejoins the ratio.  `moved` (m): the displacement that counts a block as moved
-        in the report; default 1 % of the median block size.  `scaling` gives
+        block held by a contact once it has moved a tenth of its own size from where it
+        was held, one placed in the air once it has moved its own size or has a clear
+        path for that far (it lands first when a support is nearer).  Which blocks fall
+        is decided afresh in each solve (verdict.Watch); one that comes to rest rejoins
+        the ratio.  `moved` (m): the displacement that counts a block as moved in the
+        report; default 1 % of the median block size.  `scaling` gives
         blocks smaller than the median extra inertia (integrate.mass_scaling), so the
         step is set by typical blocks: the equilibrium reached is the same, the path to
         it is not physical (use run() for dynamics).  Returns a SolveResult, the stage
@@ -399,7 +399,7 @@ class Model(Stages, Readout):
         history = np.empty(max_steps)
         size = self._median_size()
         moved = 0.01 * size if moved is None else moved
-        watch = Watch(b.pos, b.angle, b.load, b.reach, np.sqrt(b.area), moved,
+        watch = Watch(b.pos, b.angle, b.load, b.reach, np.sqrt(b.area),
                       REST_FRACTION * size if rest is None else float(rest))
         steps = 0
         converged = False
@@ -460,7 +460,9 @@ class Model(Stages, Readout):
             moved=np.flatnonzero(travel > moved), falling=falling,
             slipped=np.flatnonzero(c.state & int(ContactState.SLIPPED)),
             opened=np.flatnonzero(c.state & int(ContactState.OPENED)),
-            sliding=np.flatnonzero(watch.sliding & live), distance=travel[falling],
+            sliding=np.flatnonzero(watch.sliding & live),
+            toppling=np.flatnonzero(watch.toppling & live),
+            resting=np.flatnonzero(watch.away & ~watch.out & live), distance=travel[falling],
             rest=watch.rest, free=int(np.count_nonzero(
                 (b.flags & int(BlockFlag.FIXED | BlockFlag.REMOVED)) == 0)),
             unsettled=np.flatnonzero(watch.moving & live & ~watch.out))

@@ -23,11 +23,12 @@ class SolveResult:
     max_displacement: m, largest block displacement during the stage
     moved: ids of blocks that moved more than the threshold during the stage
     falling: ids of blocks that fell or slid away during the stage (verdict.Watch: they
-             ran away, moving more window after window; one held when the stage began
-             once it moved more than the `moved` threshold, one placed in the air once
-             its path was clear for its own size or it moved that far); left out of the
-             ratio while they move.  sliding: those of them that touched something when
-             found (they slide or topple away; the others fall)
+             ran away, moving more window after window, and moved a tenth of their own
+             size from where they were held; one placed in the air, its own size or
+             along a clear path); left out of the ratio while they move.  sliding,
+             toppling: those of them that touched something when found, moving mostly
+             by translation or by rotation (the others fall); resting: those that came
+             to rest again before the end
     distance: m, how far each block of `falling` moved during the stage (speeds inside
               a mass-scaled solve are not physical; distances are)
     free: how many free blocks the model has (falling ones included)
@@ -49,6 +50,8 @@ class SolveResult:
     slipped: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     opened: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     sliding: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    toppling: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    resting: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     distance: np.ndarray = field(default_factory=lambda: np.zeros(0))
     rest: float = 0.0
     free: int = 0
@@ -56,7 +59,7 @@ class SolveResult:
 
     @property
     def stable(self):
-        """Equilibrium reached and no block falling."""
+        """Equilibrium reached and no block fell or slid away."""
         return self.converged and len(self.falling) == 0
 
     @property
@@ -70,8 +73,11 @@ class SolveResult:
         lost = ""
         if n:
             how = dict.fromkeys(np.asarray(self.sliding).tolist(), "slides")
+            how.update(dict.fromkeys(np.asarray(self.toppling).tolist(), "topples"))
+            resting = set(np.asarray(self.resting).tolist())
             lost = (f"{n} block{'s' if n > 1 else ''} fall{'' if n > 1 else 's'}: " + ", ".join(
                 f"{int(i)} {how.get(int(i), 'falls')} {d:.3g} m"
+                + (" and comes to rest" if int(i) in resting else "")
                 for i, d in list(zip(self.falling, self.distance))[:VERDICT_NAMES])
                 + (", ..." if n > VERDICT_NAMES else ""))
         if not self.converged:

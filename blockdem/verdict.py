@@ -18,13 +18,19 @@ CHECK_EVERY = 100
 # fewer for one that has no loaded contact at the checks (a bounce lasts one window).
 RUNAWAY_CHECKS = 5
 LOOSE_CHECKS = 2
-# A block that nothing held when the solve started falls or slides away once it runs
-# away with a clear path for this multiple of its own size (the square root of its
-# area), or once it has moved that far: one that drops onto a support nearer than
-# that lands first, and must settle.
+# A held block (one with a loaded contact) that runs away falls or slides away once it
+# has moved this fraction of its own size (the square root of its area) from where it
+# was held: blocks that only sway with a neighbour that leaves move less, and come back.
+HELD_SIZES = 0.1
+# A block not held yet in the solve (placed in the air) falls once it runs away with a
+# clear path for this multiple of its own size, or once it has moved that far: one that
+# drops onto a support nearer than that lands first, and is held from then on.
 AWAY_SIZES = 1.0
 # Poses along that path at which the block is placed to look for what it would meet.
 PATH_POSES = 8
+# What a block sliding on a support may press into it along that path, as a fraction
+# of the path's length (a slant of 3 degrees), up to half the two blocks' roundings.
+PATH_SLANT = 0.05
 # Default of solve's `rest`: the most a block may move over a check window for the
 # solve to call it at rest, as a fraction of the median block size.
 REST_FRACTION = 1e-5
@@ -41,28 +47,30 @@ class Watch:
     pos: float64[n, 2] (m), angle: float64[n] (rad), load: float64[n] (N, the contact
     force on each block: 0 when nothing holds it): the blocks where the solve starts;
     reach: float64[n] (m), the farthest point of each block from its centroid; size:
-    float64[n] (m), each block's own size; moved: m, the least a block must have moved
-    to be found running away; rest: m, the most a block at rest moves over a window.
-    A block's motion over a window is the most any point of it moved: its centroid's
-    displacement plus reach x rotation.
+    float64[n] (m), each block's own size; rest: m, the most a block at rest moves over
+    a window.  A block's motion over a window is the most any point of it moved: its
+    centroid's displacement plus reach x rotation.
 
     After each check: `away` (bool[n]) marks the blocks found falling or sliding away in
-    this solve, `sliding` those of them that touched something when found (they slide
-    or topple; the others fall), `out` those that have not come to rest since (left out
-    of the ratio), and `moving` the blocks not at rest over the window.
+    this solve, `sliding` and `toppling` those of them that touched something when
+    found, moving mostly by translation or by rotation (the others fall), `out` those
+    that have not come to rest since (left out of the ratio), and `moving` the blocks
+    not at rest over the window.
     """
 
-    def __init__(self, pos, angle, load, reach, size, moved, rest):
+    def __init__(self, pos, angle, load, reach, size, rest):
         n = len(pos)
         self.start = pos.copy()
-        self.held = load > 0.0                  # had a loaded contact at the start
+        self.held = load > 0.0                  # held by a loaded contact, at a check
+        self.anchor = pos.copy()                # where each block was first held
         self.last, self.last_angle = pos.copy(), angle.copy()
-        self.reach, self.size, self.moved, self.rest = reach, size, float(moved), float(rest)
+        self.reach, self.size, self.rest = reach, size, float(rest)
         self.window = np.zeros(n)               # motion over the last whole window (m)
         self.rises = np.zeros(n, dtype=np.int64)  # windows in a row of growing motion
         self.loose = np.zeros(n, dtype=bool)    # no loaded contact at the last check
         self.away = np.zeros(n, dtype=bool)
         self.sliding = np.zeros(n, dtype=bool)
+        self.toppling = np.zeros(n, dtype=bool)
         self.out = np.zeros(n, dtype=bool)
         self.moving = np.zeros(n, dtype=bool)
         self.checked = 0                        # step of the last check
@@ -84,28 +92,36 @@ class Watch:
         cores: Cores, for the paths ahead.
 
         A block runs away when its motion grows at RUNAWAY_CHECKS windows in a row,
-        or at LOOSE_CHECKS with no loaded contact at this check and the last one.  One
-        that runs away and has moved more than `moved` is found falling (or sliding
-        away, when it touches something) if it was held at the start: it lost its
-        support.  One that was not (placed in the air, or falling already) is followed
-        until it lands: it is found once nothing lies within AWAY_SIZES of its size
-        along the path its motion of the last window carries on (clear_ahead), or once
-        it has moved that far."""
+        or at LOOSE_CHECKS with no loaded contact at this check and the last one.  A
+        held one is found falling (or sliding away, when it touches something) once it
+        has also moved HELD_SIZES of its own size from where it was held.  One not held
+        yet (placed in the air) is followed until it lands: it is found once it has
+        moved AWAY_SIZES of its size, or, while nothing touches it, once nothing lies
+        within that distance along the path its last window's motion carries on
+        (clear_ahead)."""
         w = self.motion(pos, angle)
         shift, turn = pos - self.last, angle - self.last_angle
         self.moving = free & (w >= self.rest)
         loose = load == 0.0
+        landed = free & ~loose & ~self.held
+        self.held |= landed
+        self.anchor[landed] = pos[landed]
         growing = self.moving & (w > self.window)
         self.rises = np.where(growing, self.rises + 1, 0)
         running = growing & ((self.rises >= RUNAWAY_CHECKS)
                              | ((self.rises >= LOOSE_CHECKS) & loose & self.loose))
-        travel = self.travel(pos)
+        running &= ~self.out
+        found = running & self.held & (np.hypot(*(pos - self.anchor).T)
+                                       > HELD_SIZES * self.size)
+        placed = running & ~self.held
         ahead = AWAY_SIZES * self.size
-        found = running & ~self.out & (travel > self.moved)
-        near = np.flatnonzero(found & ~self.held & (travel <= ahead))
+        found |= placed & (self.travel(pos) > ahead)
+        near = np.flatnonzero(placed & ~found & loose & self.loose)
         if near.size:
-            found[near] = clear_ahead(near, pos, angle, shift, turn, w, ahead, cores)
-        self.sliding |= found & ~loose
+            found[near] = clear_ahead(near, pos, angle, shift, turn, ahead, cores)
+        turning = self.reach * np.abs(turn) > np.hypot(*shift.T)
+        self.sliding |= found & ~loose & ~turning
+        self.toppling |= found & ~loose & turning
         self.away |= found
         settled = self.out & free & ~self.moving & ~loose
         self.out = (self.out | found) & ~settled
@@ -126,13 +142,13 @@ class Watch:
         return still
 
 
-def clear_ahead(ids, pos, angle, shift, turn, motion, distance, cores):
+def clear_ahead(ids, pos, angle, shift, turn, distance, cores):
     """bool[k]: for each block of ids (int64[k]), whether the motion of its last window
-    (shift float64[n, 2] m, turn float64[n] rad; motion float64[n] m, the most a point
-    of it moved), carried on until a point of it has moved distance[i] (m), keeps its
-    rounded core farther than half the two roundings from every other live block's
-    core.  A support it slides on stays at the sum of the roundings; a block in the
-    way would be reached.
+    (shift float64[n, 2] m, turn float64[n] rad), carried on until its centroid has
+    moved distance[i] (m), keeps its rounded core clear of every other live block's:
+    farther than the sum of the two roundings less PATH_SLANT x distance[i], and than
+    half that sum.  A support it slides on stays at the sum of the roundings; a block
+    in the way would be reached (two discs are all rounding: their cores are points).
 
     The path is PATH_POSES + 1 poses of each block; the hulls of each pose with the
     next, of the core's vertices, are the ground it sweeps.  All blocks at once, in
@@ -143,8 +159,11 @@ def clear_ahead(ids, pos, angle, shift, turn, motion, distance, cores):
     owner = np.repeat(np.arange(k), counts)                  # candidate of each vertex
     vertex = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
     vertex += np.repeat(start[ids], counts)
-    t = np.linspace(0.0, 1.0, PATH_POSES + 1) * (distance[ids] / motion[ids])[:, None]
-    t = t[owner]                                             # float64[m, poses] windows
+    # windows until the centroid has moved `distance`, the turn carried on alongside up
+    # to half a turn (a block spinning in place sweeps its whole surroundings anyway)
+    windows = distance[ids] / np.maximum(np.hypot(*shift[ids].T), 1e-300)
+    windows = np.minimum(windows, np.pi / np.maximum(np.abs(turn[ids]), 1e-300))
+    t = (np.linspace(0.0, 1.0, PATH_POSES + 1) * windows[:, None])[owner]   # [m, poses]
     turned = angle[ids][owner, None] + t * turn[ids][owner, None]
     c, s = np.cos(turned), np.sin(turned)
     x = (pos[ids][owner, 0, None] + t * shift[ids][owner, 0, None]
@@ -175,12 +194,13 @@ def clear_ahead(ids, pos, angle, shift, turn, motion, distance, cores):
         shapely.points(world[start[discs]])]) if near.size else np.zeros(0, dtype=object)
     block = np.concatenate([polygons, discs])
     hull, other = shapely.STRtree(obstacles).query(hulls, predicate="dwithin",
-                                                   distance=0.5 * margin)
+                                                   distance=margin)
     mover = ids[hull // PATH_POSES]
     keep = block[other] != mover
     hull, other, mover = hull[keep], other[keep], mover[keep]
-    hit = shapely.distance(hulls[hull], obstacles[other]) < 0.5 * (radius[mover]
-                                                                  + radius[block[other]])
+    touch = radius[mover] + radius[block[other]]
+    near_by = np.maximum(touch - PATH_SLANT * distance[mover], 0.5 * touch)
+    hit = shapely.distance(hulls[hull], obstacles[other]) < near_by
     clear = np.ones(k, dtype=bool)
     clear[hull[hit] // PATH_POSES] = False
     return clear
