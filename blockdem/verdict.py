@@ -155,10 +155,7 @@ def clear_ahead(ids, pos, angle, shift, turn, distance, cores):
     shapely's vectorised calls."""
     start, local, world, radius, live = cores
     k = len(ids)
-    counts = start[ids + 1] - start[ids]
-    owner = np.repeat(np.arange(k), counts)                  # candidate of each vertex
-    vertex = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    vertex += np.repeat(start[ids], counts)
+    vertex, owner = _vertex_rows(start, ids)
     # windows until the centroid has moved `distance`, the turn carried on alongside up
     # to half a turn (a block spinning in place sweeps its whole surroundings anyway)
     windows = distance[ids] / np.maximum(np.hypot(*shift[ids].T), 1e-300)
@@ -184,14 +181,11 @@ def clear_ahead(ids, pos, angle, shift, turn, distance, cores):
     reach_lo = np.stack([x.min(), y.min()]) - margin
     reach_hi = np.stack([x.max(), y.max()]) + margin
     near = np.flatnonzero(live & (low < reach_hi).all(axis=1) & (high > reach_lo).all(axis=1))
-    sizes = start[near + 1] - start[near]
-    discs, polygons = near[sizes < 3], near[sizes >= 3]
-    counts = start[polygons + 1] - start[polygons]
-    rows = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    rows += np.repeat(start[polygons], counts)
-    obstacles = np.concatenate([
-        shapely.linearrings(world[rows], indices=np.repeat(np.arange(len(polygons)), counts)),
-        shapely.points(world[start[discs]])]) if near.size else np.zeros(0, dtype=object)
+    corners = start[near + 1] - start[near]
+    discs, polygons = near[corners < 3], near[corners >= 3]
+    rows, ring = _vertex_rows(start, polygons)
+    obstacles = np.concatenate([shapely.linearrings(world[rows], indices=ring),
+                                shapely.points(world[start[discs]])])
     block = np.concatenate([polygons, discs])
     hull, other = shapely.STRtree(obstacles).query(hulls, predicate="dwithin",
                                                    distance=margin)
@@ -204,3 +198,12 @@ def clear_ahead(ids, pos, angle, shift, turn, distance, cores):
     clear = np.ones(k, dtype=bool)
     clear[hull[hit] // PATH_POSES] = False
     return clear
+
+
+def _vertex_rows(start, ids):
+    """(rows, owner): int64[m], the vertex rows of blocks ids in the CSR arrays of
+    `start` (int64[n + 1]), block after block, and the place in ids of each one's block."""
+    counts = start[ids + 1] - start[ids]
+    owner = np.repeat(np.arange(len(ids)), counts)
+    rows = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    return rows + np.repeat(start[ids], counts), owner
