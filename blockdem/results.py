@@ -6,20 +6,37 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import BlockdemError
+from .verdict import CHECK_EVERY
+
+# Falling blocks a verdict names one by one; more are counted.
+VERDICT_NAMES = 10
 
 
 @dataclass(frozen=True)
 class SolveResult:
     """What one `Model.solve` (one stage) did.
 
-    converged: ratio fell below target      steps: steps taken; ratio: final ratio
-    ratio_history: ratio after every step   max_displacement: m, largest block
-                                            displacement during the stage
+    converged: the blocks that do not fall are in equilibrium: the ratio fell below
+               target and each of them moved less than `rest` (m) over the last check
+               window (verdict.CHECK_EVERY steps)
+    steps: steps taken; ratio: final ratio; ratio_history: ratio after every step
+    max_displacement: m, largest block displacement during the stage
     moved: ids of blocks that moved more than the threshold during the stage
-    falling: ids of blocks that fall (no contact, speeding up) or slide away (speeding
-             up check after check): the unstable key blocks
+    falling: ids of blocks that fell or slid away during the stage (verdict.Watch: they
+             ran away, moving more window after window, and moved a tenth of their own
+             size from where they were held; one placed in the air, its own size or
+             along a clear path); left out of the ratio while they move.  sliding,
+             toppling: those of them that touched something when found, moving mostly
+             by translation or by rotation (the others fall); resting: those that came
+             to rest again before the end
+    distance: m, how far each block of `falling` moved during the stage (speeds inside
+              a mass-scaled solve are not physical; distances are)
+    free: how many free blocks the model has (falling ones included)
+    unsettled: ids of the other blocks that moved `rest` or more over the last check
+               window (what keeps a solve that hit its step cap from equilibrium)
     slipped, opened: ids of contacts (rows of Model.contacts) that slipped or opened
                      during the stage
+    verdict: one sentence naming what holds and what falls
     """
 
     converged: bool
@@ -32,11 +49,49 @@ class SolveResult:
     falling: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     slipped: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     opened: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    sliding: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    toppling: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    resting: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    distance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    rest: float = 0.0
+    free: int = 0
+    unsettled: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def stable(self):
-        """Equilibrium reached and no block falling."""
+        """Equilibrium reached and no block fell or slid away."""
         return self.converged and len(self.falling) == 0
+
+    @property
+    def verdict(self):
+        """What holds and what falls, in a sentence: "equilibrium: ...", "N blocks fall;
+        the rest is in equilibrium: ..." or "NOT in equilibrium: ..."."""
+        n = len(self.falling)
+        held = (f"ratio {self.ratio:.3g} (target {self.target:.3g}) after {self.steps} "
+                f"steps, every block moved less than {self.rest:.3g} m over the last "
+                f"{CHECK_EVERY} steps")
+        lost = ""
+        if n:
+            how = dict.fromkeys(np.asarray(self.sliding).tolist(), "slides")
+            how.update(dict.fromkeys(np.asarray(self.toppling).tolist(), "topples"))
+            resting = set(np.asarray(self.resting).tolist())
+            lost = (f"{n} block{'s' if n > 1 else ''} fall{'' if n > 1 else 's'}: " + ", ".join(
+                f"{int(i)} {how.get(int(i), 'falls')} {d:.3g} m"
+                + (" and comes to rest" if int(i) in resting else "")
+                for i, d in list(zip(self.falling, self.distance))[:VERDICT_NAMES])
+                + (", ..." if n > VERDICT_NAMES else ""))
+        if not self.converged:
+            k = len(self.unsettled)
+            still = (f"; {k} block{'s' if k > 1 else ''} still moving ({self.rest:.3g} m or "
+                     f"more over the last {CHECK_EVERY} steps)" if k else "")
+            return (f"NOT in equilibrium (step cap hit): ratio {self.ratio:.3g} (target "
+                    f"{self.target:.3g}) after {self.steps} steps{still}"
+                    + (f"; {lost}" if n else ""))
+        if not n:
+            return f"equilibrium: {held}"
+        if self.free == n:
+            return f"{lost}; no other block is free to move"
+        return f"{lost}; the rest is in equilibrium: {held}"
 
     def __str__(self):
         verdict = "converged" if self.converged else "NOT converged (step cap hit)"
