@@ -59,8 +59,12 @@ def coulomb(contacts, blocks, table, dt, viscous, energy, wake_speed):
 
     The normal force is the total of the current overlap rather than a sum of
     increments, so a contact that opened and closes again carries force only once its
-    corner really overlaps, and edge contact lengths that change while sliding keep
-    stress = force / length.
+    corner really overlaps, the in situ preload un0 stays a displacement, and edge
+    contact lengths that change while sliding keep stress = force / length.  The force
+    is then a function of the geometry, which holds energy only while the contact
+    length is continuous in it: a length that jumps at a fixed overlap changes the force
+    and the stored energy with no work done (narrow._touch keeps a corner nested in a
+    nearly flat reflex corner at one length whichever edge is nearer).
     """
     a = contacts.a
     b = contacts.b

@@ -112,6 +112,26 @@ def test_corner_gap_is_continuous_over_a_corner(shift):
         assert np.allclose(towards_a * c.normal[k], expected_normal, rtol=1e-6)
 
 
+@pytest.mark.parametrize("shift", [-2e-6, -1e-7, 0.0, 1e-7, 2e-6, 1e-5])
+def test_corner_nested_in_a_flat_reflex_corner_keeps_its_length(shift):
+    """Both faces of a joint kinked by 1 um at the same heights (0.25, 0.75 m): each
+    kink of the left block is a nearly flat convex corner nested in a nearly flat reflex
+    corner of the right block, so its foot is inside one edge of the right block, the
+    other, or both, as the block moves by micrometres.  Its contact length stays half
+    its own two edges (0.5 (0.25 + 0.5) m) whichever: when it took the one edge's share
+    (0.125 or 0.25 m), the normal force jumped by a factor of two at the same overlap,
+    and an undamped voussoir beam of such blocks gained 128 J in 600 steps."""
+    kink = 1e-6
+    face = [(1.0 + kink, 0.25), (1.0 + kink, 0.75)]
+    left = np.array([(0, 0), (1, 0)] + face + [(1, 1), (0, 1)]) + (0.0, shift)
+    right = [(1, 0), (2, 0), (2, 1), (1, 1)] + face[::-1]
+    model, _, _ = _two_blocks(left, right)
+    c = model.contacts
+    for height in (0.25, 0.75):
+        at = (np.abs(c.point[:, 1] - height - shift) < 0.05) & (c.gap < 1e-9)
+        assert c.length[at].sum() == pytest.approx(0.375, abs=1e-5), (height, c.length[at])
+
+
 def test_disc_on_block_and_disc_on_disc():
     model = bd.Model(gravity=(0.0, 0.0))
     model.add_block([(-2, -1), (2, -1), (2, 0), (-2, 0)])

@@ -66,3 +66,32 @@ def test_ledger_restarts_at_insitu_and_counts_set_velocity():
     e = model.energy
     expected = 0.5 * model.mass[block] * 9.0 + 0.5 * model.inertia[block] * 1.0
     assert e["reference"] == pytest.approx(expected) and e["balance"] == 0.0
+
+
+def kinked_voussoir_beam(kink=1e-6):
+    """Ten 1 m voussoirs spanning 10 m, the end ones fixed, clamped by a 20 kPa
+    horizontal in situ stress, kn = ks = 1e10 Pa/m; both faces of every joint carry
+    vertices at a quarter and three quarters of the height, 1 um off the straight line (as a joint
+    traced with a few extra points gives them)."""
+    model = bd.Model(joint=bd.Coulomb(kn=1e10, ks=1e10, friction=35.0))
+    for i in range(10):
+        right = [(i + 1 + kink, 0.25), (i + 1 + kink, 0.75)]
+        left = [(i + kink, 0.75), (i + kink, 0.25)]
+        model.add_block([(i, 0), (i + 1, 0)] + right + [(i + 1, 1), (i, 1)] + left)
+    model.insitu(-20e3, 0.0)
+    model.boundary("fixed", "left")
+    model.boundary("fixed", "right")
+    return model
+
+
+def test_kinked_voussoir_beam_balance():
+    """The kinks are corners nested in nearly flat reflex corners of the neighbour: when
+    their contact length jumped with the nearer edge, the undamped beam gained energy
+    from nowhere and stopped at step 600 with "energy grew without a source"."""
+    model = kinked_voussoir_beam()
+    model.run(time=0.1)
+    e = model.energy
+    print(f"balance {e['balance']:.2e}; kinetic {e['kinetic']:.3g} J, friction "
+          f"{e['friction']:.3g} J, gravity work {e['gravity_work']:.3g} J")
+    assert model.step > 1000
+    assert abs(e["balance"]) < 0.01

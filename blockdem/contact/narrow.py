@@ -277,6 +277,18 @@ def _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
         if kind == _CE:
             length = 0.5 * (_shared_length(vw, ed, el, ip, feature)
                             + _shared_length(vw, ed, el, i, feature))
+            # the edge beyond a reflex corner of b that the corner also touches, without
+            # a contact of its own (its foot lies past that edge's end), lends its share
+            # too: else a corner nested in a nearly flat reflex corner (both faces of a
+            # joint with a vertex at the same place) carries one edge's share or the
+            # other's as the nearer edge flips, and its force jumps with no work done
+            for edge in (_prev(feature, sb, eb), _next(feature, sb, eb)):
+                reflex = feature if edge != _next(feature, sb, eb) else edge
+                if (convex[reflex] or _interior(_param(cx, cy, edge, cw, ed, el))
+                        or _side(cx, cy, edge, cw, ed) - ra - rb > tol):
+                    continue
+                length += 0.5 * (_shared_length(vw, ed, el, ip, edge)
+                                 + _shared_length(vw, ed, el, i, edge))
         else:
             kp = _prev(feature, sb, eb)
             length = 0.5 * (
