@@ -15,8 +15,8 @@ import os
 # otherwise.  Set before the submodules import numba and its threads start.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from .errors import (BlockdemError, GeometryError, InstabilityError,  # noqa: E402
-                     MaterialError, OverlapError, TimeStepError)
+from .errors import (BlockdemError, GeometryError, InputWarning,  # noqa: E402
+                     InstabilityError, MaterialError, OverlapError, TimeStepError)
 from .generate import JointSet, box, circle, cut, horseshoe  # noqa: E402
 from .integrate import Sleep  # noqa: E402
 from .materials import Coulomb, Rock  # noqa: E402
@@ -27,8 +27,8 @@ from .state import ContactKind, ContactState  # noqa: E402
 __version__ = "0.1.0"
 
 __all__ = [
-    "BlockdemError", "GeometryError", "InstabilityError", "MaterialError", "OverlapError",
-    "TimeStepError", "JointSet", "box", "circle", "cut", "horseshoe", "Coulomb", "Rock",
+    "BlockdemError", "GeometryError", "InputWarning", "InstabilityError", "MaterialError",
+    "OverlapError", "TimeStepError", "JointSet", "box", "circle", "cut", "horseshoe", "Coulomb", "Rock",
     "ContactTable", "History", "Model", "Sleep", "SolveResult", "ContactKind", "ContactState",
     "plot", "plot_history", "save_figure",
 ]

@@ -27,3 +27,8 @@ class TimeStepError(BlockdemError):
 
 class InstabilityError(BlockdemError):
     """A run that went unstable; the model keeps its last good state."""
+
+
+class InputWarning(UserWarning):
+    """Input that is valid but almost surely a mistake (a unit, a sign, a model started
+    out of equilibrium); the message says what was probably meant."""

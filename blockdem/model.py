@@ -23,6 +23,7 @@ from . import checkpoint
 from .block_rows import disc_rows, polygon_rows
 from .contact.lifecycle import SAVED as LIFECYCLE_SAVED
 from .contact.lifecycle import SKIN_FRACTION, ContactLifecycle
+from .diagnose import TRACE_STEPS, Trouble, explain, new_trace, warn_soft_joints, warn_unloaded
 from .energy import Ledger, account, in_play, new_ledger
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
 from .geometry import as_polygons_and_shapes, first_overlap
@@ -105,6 +106,7 @@ class Model(Stages, Readout):
         self._stage_times = {}      # seconds per stage of the cycle, when timing
         self._table_key, self._table_cache = None, None   # joint table and the laws it is of
         self._clock = _no_clock
+        self._trace = new_trace()   # deepest overlap of recent steps (diagnose.growth)
 
     # ---------------------------------------------------------------- building
     def add_block(self, vertices, rock=None, fixed=False, joint=None):
@@ -346,11 +348,16 @@ class Model(Stages, Readout):
             self.viscous = _fraction("viscous", viscous)
         self._check_histories()
         self._keep_good()
+        placed = self.step == 0 and self._insitu is None   # nothing solved or run before
         try:
             with Stepping(steps, "run", self._show(progress, steps),
                           self._thread_count()) as stepping:
                 for _ in range(steps):
                     self._cycle(dt, alpha)
+                    if placed:
+                        placed = False
+                        warn_unloaded(self._blocks, self._contacts, self.gravity,
+                                      self._lifecycle.touch)
                     if stepping.tick(self.time):
                         break
         finally:
@@ -561,13 +568,17 @@ class Model(Stages, Readout):
         and the histories."""
         self._ratio = max(worst, worst_asleep) / applied if applied > 0 else 0.0
         self._ratio_awake = worst / applied if applied > 0 else 0.0
+        self._trace[self.step % TRACE_STEPS] = deepest
+        if self.step == 1:
+            warn_soft_joints(self._blocks, self._table(), self.gravity)
         if not math.isfinite(worst):
-            self._unstable(dt, "non-finite position or velocity")
+            self._unstable(dt, Trouble.NON_FINITE)
         if deepest > 1.0:
-            self._unstable(dt, "a corner passed through another block's rounded core in one "
-                               "step (overlap beyond the rounding)")
-        if self.step % ENERGY_CHECK_EVERY == 0 and self._energy_created() > ENERGY_CREATED_LIMIT:
-            self._unstable(dt, "energy grew without a source")
+            self._unstable(dt, Trouble.OVERLAP)
+        if self.step % ENERGY_CHECK_EVERY == 0:
+            created = self._energy_created()
+            if created > ENERGY_CREATED_LIMIT:
+                self._unstable(dt, Trouble.ENERGY, created)
         if self.step % CHECKPOINT_EVERY == 0:
             self._keep_good()
         for record in self._histories.values():
@@ -593,9 +604,10 @@ class Model(Stages, Readout):
             self._table_key, self._table_cache = key, joint_table(self.joints)
         return self._table_cache
 
-    def _unstable(self, dt, why):
-        """Stop a run that went unstable: name the step, the blocks and the likely cause,
-        and roll the model back to its last good state."""
+    def _unstable(self, dt, trouble, created=0.0):
+        """Stop a run that went unstable (a diagnose.Trouble; created: the energy made
+        from nothing, as a fraction): name the step, the blocks and the likely cause
+        (diagnose.explain), and roll the model back to its last good state."""
         b, c = self._blocks, self._contacts
         speed = np.hypot(b.vel[:, 0], b.vel[:, 1])
         speed[~np.isfinite(speed)] = np.inf
@@ -607,6 +619,9 @@ class Model(Stages, Readout):
         if c.n:
             k = int(np.argmin(c.gap / (b.radius[c.a] + b.radius[c.b])))
             deep = f"; deepest overlap {-c.gap[k]:.3g} m between blocks {c.a[k]} and {c.b[k]}"
+        why, cause = explain(trouble, b, c, self._table(), self.gravity, self._trace, step, dt,
+                             self.dt_limit, created)
+        self._trace[:] = np.nan
         blocks, contacts, self.time, self.step = self._good[:4]
         self._ledger = self._good[4].copy()
         self._blocks.restore(blocks)
@@ -617,10 +632,8 @@ class Model(Stages, Readout):
         self._lifecycle.place_vertices(self._blocks)
         raise InstabilityError(
             f"run went unstable at step {step}: {why}; blocks {bad.tolist()} (fastest "
-            f"{np.max(speed):.3g} m/s){deep}.  Likely cause: a time step ({dt:.3g} s) too "
-            f"close to the stable limit {self.dt_limit:.3g} s, a joint stiffness too high for "
-            f"the blocks' masses, or a velocity that moves a block more than its rounding "
-            f"in one step.  The model was rolled back to step {self.step}.")
+            f"{np.max(speed):.3g} m/s){deep}.  Likely cause: {cause}.  The model was rolled "
+            f"back to step {self.step}.")
 
     def _energy_created(self):
         """Energy the run made from nothing, as a fraction of the most energy in play so
@@ -656,7 +669,7 @@ class Model(Stages, Readout):
                    "step", "_blocks", "_contacts", "_lifecycle", "_user_dt", "_ratio",
                    "_applied", "_histories", "_insitu", "_relax", "_ledger")
     STATE_SKIPPED = ("_good", "progress", "threads", "_stage_times", "_clock", "_table_key",
-                     "_table_cache", "_sleep_cap", "_ratio_awake")
+                     "_table_cache", "_sleep_cap", "_ratio_awake", "_trace")
 
     def export_state(self):
         """Everything this model needs to go on, as {"arrays": {name: ndarray},

@@ -1,6 +1,8 @@
 """A run that goes unstable stops with a message naming the step, the blocks and the
 likely cause, and the model is rolled back to its last good state."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -66,3 +68,76 @@ def test_block_passing_through_another_is_caught():
     assert model.position[3, 1] > 2.4        # rolled back to before the plunge
     model.set_velocity(3, (0.0, 0.0))
     _good_state(model)
+
+
+def _tall_block_on_its_corner(kn):
+    """A 1 m x 6 m block standing on one corner, leaning 10 degrees: it topples about
+    that corner, whose contact (0.2 m long) carries its whole weight, 153 kN."""
+    model = bd.Model(joint=bd.Coulomb(kn=kn, ks=kn, friction=40.0))
+    model.add_block([(-10, -1), (10, -1), (10, 0), (-10, 0)], fixed=True)
+    t = np.radians(10.0)
+    turn = np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])
+    block = np.array([(0, 0), (1, 0), (1, 6), (0, 6)], dtype=float) @ turn
+    model.add_block(block - (0.0, block[:, 1].min()))
+    return model
+
+
+@pytest.mark.filterwarnings("ignore::blockdem.InputWarning")
+def test_soft_joint_is_named_as_the_cause_not_the_time_step():
+    """A 10 m block on joints of 1e5 Pa/m: its weight (2.55 MN) over 10 m of joint closes
+    it by 2.55 m, 8.8 times the rounding.  The overlap grows over steps, and the cause
+    is the soft joint, with the stiffness that would do (not "a corner passed through in
+    one step ... a joint stiffness too high")."""
+    model = bd.Model(joint=bd.Coulomb(kn=1e5, ks=1e5, friction=30.0))
+    model.add_block([(-5, -1), (15, -1), (15, 0), (-5, 0)], fixed=True)
+    model.add_block([(0, 0), (10, 0), (10, 10), (0, 10)])
+    with pytest.raises(bd.InstabilityError) as err:
+        model.run(time=1.0)
+    message = str(err.value)
+    print(message)
+    assert "passed through" not in message and "too high" not in message
+    assert re.search(r"grew beyond the rounding over \d+ steps .* not in one step", message)
+    assert "joints too soft for the load" in message
+    assert "2.55e+06 N / (1e+05 Pa/m x 10 m) = 2.55 m, 8.8 times the rounding" in message
+    need = float(re.search(r"needs kn >= ([0-9.e+]+) Pa/m", message).group(1))
+    assert need == pytest.approx(2.55e6 / (10 * 0.1 * model.radius.sum()), rel=0.02)
+    assert "stiffen the joint" in message          # a 13 m rounding no block here allows
+
+
+@pytest.mark.filterwarnings("ignore::blockdem.InputWarning")
+def test_toppling_on_a_soft_joint_is_slow_growth_and_the_advice_holds():
+    """The tall block topples on 1e7 Pa/m: the corner it turns about sinks by 3 % of the
+    rounding a step for tens of steps, which is the joint, not the time step.  With the
+    stiffness the message advises, the same block topples for 1.5 s without trouble."""
+    model = _tall_block_on_its_corner(1e7)
+    with pytest.raises(bd.InstabilityError) as err:
+        model.run(time=1.0)
+    message = str(err.value)
+    print(message)
+    assert "passed through" not in message and "too high" not in message
+    steps = int(re.search(r"grew beyond the rounding over (\d+) steps", message).group(1))
+    assert steps > 20
+    assert "joints too soft for the load" in message
+    need = float(re.search(r"needs kn >= ([0-9.e+]+) Pa/m", message).group(1))
+    model = _tall_block_on_its_corner(need)
+    model.run(time=1.5)
+    assert model.angle[1] > 0.03                   # it did topple
+
+
+@pytest.mark.filterwarnings("ignore::blockdem.InputWarning")
+def test_energy_grown_under_deep_overlaps_names_the_soft_joint():
+    """Leaning 5 degrees, the block on 1e7 Pa/m rolls onto its long side with overlaps
+    of half the rounding, and the contact lengths that change under them make energy:
+    the cause named is the soft joint, not the time step."""
+    model = bd.Model(joint=bd.Coulomb(kn=1e7, ks=1e7, friction=40.0))
+    model.add_block([(-10, -1), (10, -1), (10, 0), (-10, 0)], fixed=True)
+    t = np.radians(5.0)
+    turn = np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])
+    block = np.array([(0, 0), (1, 0), (1, 6), (0, 6)], dtype=float) @ turn
+    model.add_block(block - (0.0, block[:, 1].min()))
+    with pytest.raises(bd.InstabilityError, match="energy grew") as err:
+        model.run(time=1.0)
+    message = str(err.value)
+    print(message)
+    assert re.search(r"overlaps up to 0\.\d+ of the rounding", message)
+    assert "joints too soft for the load" in message and "time step" not in message
