@@ -8,15 +8,17 @@ over pairs.
 """
 
 import math
+import warnings
 
 import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from .errors import BlockdemError, GeometryError, MaterialError
+from .errors import BlockdemError, GeometryError, InputWarning, MaterialError
 from .geometry import as_finite, as_point, as_polygon, as_region
 # JointSet and its limits stay public here: blocks are made from generate.
 from .joint_sets import MAX_JOINT_LINES, MAX_JOINT_SEGMENTS, JointSet  # noqa: F401
+from .joint_sets import block_estimate
 
 # A T-junction or snapping kink is dropped from a block only while the triangle this cuts
 # off is below this fraction of the smallest block at that vertex: the overlap or gap it
@@ -30,6 +32,10 @@ RESOLVED_CELLS = 1e4
 # and a joint crossing the boundary at 1 degree still pokes out by 70 cells.  What pokes
 # out dangles (ignored), or cuts a triangle of ~1e-19 of the region (a merged sliver).
 OVERSHOOT_CELLS = 4096
+# Blocks that cut() estimates before cutting: above WARN_BLOCKS it warns (a spacing in
+# the wrong unit?), above its max_blocks (MAX_BLOCKS unless told) it refuses.
+WARN_BLOCKS = 100_000
+MAX_BLOCKS = 2_000_000
 
 
 # --------------------------------------------------------------------------- shapes
@@ -86,7 +92,7 @@ def horseshoe(center, width, height, segments=32):
 
 # ---------------------------------------------------------------------------- cutting
 
-def cut(region, joint_sets, outlines=(), min_area=None):
+def cut(region, joint_sets, outlines=(), min_area=None, max_blocks=MAX_BLOCKS):
     """Cut `region` into blocks along the joints of `joint_sets` and the boundaries of
     `outlines` (excavations to come), as UDEC's generator does.
 
@@ -101,6 +107,12 @@ def cut(region, joint_sets, outlines=(), min_area=None):
                 the longest edge with, so no area is lost (the joint between them goes);
                 one thinner than the snapping grid that has no such neighbour is dropped
                 (it holds less area than the grid resolves).
+    max_blocks: the most blocks to cut (default MAX_BLOCKS, two million).  Before cutting,
+                the number of blocks is estimated from the region's area and the sets'
+                spacings (joint_sets.block_estimate): above max_blocks cut refuses
+                (MaterialError, with the estimate), above WARN_BLOCKS (100,000) it warns
+                (InputWarning), since a spacing in the wrong unit would otherwise run for
+                minutes without a word.
 
     Returns a list of float64[n, 2] counter-clockwise vertex arrays (m), one per block,
     sorted by centroid y then x, each starting at its lowest (then leftmost) vertex; their
@@ -125,6 +137,7 @@ def cut(region, joint_sets, outlines=(), min_area=None):
     min_area = 1e-9 * area if min_area is None else as_finite(min_area, "cut: min_area")
     if min_area < 0:
         raise GeometryError(f"cut: min_area = {min_area:g} m^2 must be >= 0")
+    _check_block_count(region, joint_sets, max_blocks)
 
     # cuts go in unclipped, so that the noder itself computes where they cross the
     # boundary (a clipped end point is only near the boundary, and would dangle); snap
@@ -190,6 +203,31 @@ def cut(region, joint_sets, outlines=(), min_area=None):
         raise BlockdemError(f"cut: blocks cover {total:.12g} m^2 of a region of {area:.12g} m^2; "
                             f"please report this region and joint sets")
     return _sorted(blocks, centroids, math.dist(region.bounds[:2], region.bounds[2:]))
+
+
+def _check_block_count(region, joint_sets, max_blocks):
+    """Refuse (MaterialError) a cut of more than max_blocks blocks, warn above
+    WARN_BLOCKS, from block_estimate, before any line is drawn."""
+    most = as_finite(max_blocks, "cut: max_blocks")
+    if not most >= 1:
+        raise MaterialError(f"cut: max_blocks = {max_blocks!r} must be >= 1")
+    estimate, lines = block_estimate(region, joint_sets)
+    if estimate <= min(WARN_BLOCKS, most):
+        return
+    spacings = ", ".join(f"{js.spacing:g}" for js in joint_sets)
+    what = (f"cut: the joint sets (spacings {spacings} m) would cut about {estimate:.3g} "
+            f"blocks from this region of {region.area:.3g} m^2")
+    if estimate > most:
+        for i, (js, count) in enumerate(zip(joint_sets, lines)):
+            if count > MAX_JOINT_LINES:   # a set that alone draws too many says so itself
+                try:
+                    js.lines(region)
+                except MaterialError as e:
+                    raise MaterialError(f"cut: joint_sets[{i}]: {e}") from None
+        raise MaterialError(f"{what}, more than max_blocks = {most:,.0f}: are the spacings "
+                            f"in metres? (pass max_blocks= to cut more)")
+    warnings.warn(f"{what}; cutting and stepping that many takes long: are the spacings in "
+                  f"metres?", InputWarning, stacklevel=3)
 
 
 def _doubled(lines, owner, limited, tol):

@@ -230,6 +230,35 @@ class JointSet:
         return np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(zig, stream)))
 
 
+def block_estimate(region, joint_sets):
+    """(blocks, lines): about how many blocks `joint_sets` cut `region` (a shapely
+    Polygon) into, before any is cut, and how many joint lines of each set cross it.
+
+    Blocks: one, plus the joint lines across the region (each a face more), plus their
+    crossings (area x |sin(dip_i - dip_j)| / (s_i s_j) for each two sets), each set
+    counted where its `within` overlaps the region, non-persistent lines and their
+    crossings by the fraction trace / (trace + gap) of each set.  Within a factor of two
+    or so of the cut for persistent sets; an upper bound for sparse non-persistent ones,
+    whose segments that do not connect cut nothing."""
+    sets = []
+    lines = []
+    total = 1.0
+    for js in joint_sets:
+        zone = region if js.within is None else region.intersection(Polygon(js.within))
+        across = (float(np.ptp(shapely.get_coordinates(zone) @ _direction(js.dip)[1]))
+                  if not zone.is_empty else 0.0)
+        lines.append(across / js.spacing)
+        if zone.is_empty:
+            continue
+        share = 1.0 if js.trace is None else js.trace / (js.trace + js.gap)
+        total += share * lines[-1]
+        for zone_j, dip_j, spacing_j, share_j in sets:
+            both = zone if zone_j is zone else zone.intersection(zone_j)
+            sine = abs(math.sin(math.radians(js.dip - dip_j)))
+            total += share * share_j * both.area * sine / (js.spacing * spacing_j)
+        sets.append((zone, js.dip, js.spacing, share))
+    return total, lines
+
 def _within_vertices(within):
     """A JointSet's `within` as a tuple of (x, y) floats, the counter-clockwise vertices
     of a valid polygon without holes; MaterialError naming `within` otherwise."""

@@ -8,11 +8,18 @@ kernels.  Imports nothing of blockdem but its errors.
 import enum
 import math
 import numbers
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import MaterialError
+from .errors import InputWarning, MaterialError
+
+# Values that are valid but almost surely in another unit, warned about (InputWarning):
+# a friction angle below this many degrees reads as radians ...
+RADIANS_BELOW = 1.5
+# ... and a density below this many kg/m^3 as t/m^3 (g/cm^3).
+TONNES_BELOW = 100.0
 
 
 def _check(owner, name, value, low=None, high=None, low_open=True, high_open=True):
@@ -48,13 +55,18 @@ def _validate(obj, name, **limits):
 class Rock:
     """Intact rock of a block.
 
-    density : kg/m^3 (per metre of out-of-plane thickness, as in any 2-D code), > 0.
+    density : kg/m^3 (per metre of out-of-plane thickness, as in any 2-D code), > 0; below
+              100 warns (InputWarning): rock is 1600 to 3300 kg/m^3.
     """
 
     density: float = 2600.0
 
     def __post_init__(self):
         _validate(self, "density", low=0.0)
+        if self.density < TONNES_BELOW:
+            warnings.warn(f"Rock.density = {self.density:g} kg/m^3 is almost surely t/m^3 "
+                          f"(g/cm^3): did you mean density={1000.0 * self.density:g} (kg/m^3)?",
+                          InputWarning, stacklevel=3)
 
 
 @dataclass(frozen=True)
@@ -64,7 +76,8 @@ class Coulomb:
     springs follow Cundall and Strack 1979).
 
     kn, ks          : normal and shear stiffness per unit contact length (Pa/m), > 0.
-    friction        : friction angle phi (degrees), in [0, 90).
+    friction        : friction angle phi (degrees), in [0, 90); between 0 and 1.5 warns
+                      (InputWarning): that reads as radians.
     cohesion        : c (Pa), >= 0.  Shear limit is c*L + Fn*tan(phi).
     tension         : T (Pa), >= 0.  Normal force may pull down to -T*L.
     dilation        : dilation angle psi (degrees), in [0, 90): while slipping the joint
@@ -89,6 +102,10 @@ class Coulomb:
         _validate(self, "kn", low=0.0)
         _validate(self, "ks", low=0.0)
         _validate(self, "friction", low=0.0, high=90.0, low_open=False)
+        if 0.0 < self.friction < RADIANS_BELOW:
+            warnings.warn(f"Coulomb.friction = {self.friction:g} degrees is almost surely in "
+                          f"radians: did you mean friction={math.degrees(self.friction):.4g} "
+                          f"(degrees)?", InputWarning, stacklevel=3)
         _validate(self, "cohesion", low=0.0, low_open=False)
         _validate(self, "tension", low=0.0, low_open=False)
         _validate(self, "dilation", low=0.0, high=90.0, low_open=False)

@@ -11,8 +11,9 @@ import numpy as np
 import shapely
 
 from .boundary import contact_forces, side_edges, stress_at, traction_loads
+from .diagnose import insitu_sign
 from .energy import Ledger
-from .errors import BlockdemError, GeometryError
+from .errors import BlockdemError, GeometryError, InputWarning
 from .geometry import as_polygon
 from .materials import JointColumn
 from .state import BlockFlag
@@ -48,7 +49,9 @@ class Stages:
 
         e.g. gradient = (k0 rho g, rho g, 0) for a gravitational field below a datum.
         Pair it with boundary conditions that carry the same stress (boundary()), so
-        the model starts in equilibrium."""
+        the model starts in equilibrium.  Under gravity, a field that is tension at the
+        contacts or grows towards tension with depth warns (InputWarning): it is almost
+        surely compression given positive."""
         stress = np.array([sxx, syy, sxy], dtype=float)
         grad = np.asarray(gradient, dtype=float)
         if not (np.isfinite(stress).all() and grad.shape == (3,) and np.isfinite(grad).all()):
@@ -59,6 +62,9 @@ class Stages:
         self._lifecycle.narrow(b, c, table)
         touching = c.gap <= self._lifecycle.touch
         px, py, pxy = stress_at(c.point[touching], stress, grad, datum)
+        sign = insitu_sign(stress, grad, px, py, self.gravity)
+        if sign is not None:
+            warnings.warn(sign, InputWarning, stacklevel=2)
         fn, fs = contact_forces(c.normal[touching], px, py, pxy, c.length[touching])
         kn = table[c.material[touching], JointColumn.KN] * c.length[touching]
         c.fn[touching], c.fs[touching] = fn, fs

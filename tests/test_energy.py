@@ -18,6 +18,8 @@ from .conftest import block_on_base, tilted_gravity
 SQUARE = np.array([(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)])
 
 
+# released from where it was placed, touching (Model.run warns: static before dynamic)
+@pytest.mark.filterwarnings("ignore::blockdem.InputWarning")
 def test_sliding_block_balance():
     model, _, block = block_on_base(bd.Coulomb(kn=1e10, ks=1e10, friction=20.0),
                                     gravity=tilted_gravity(30.0))

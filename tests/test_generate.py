@@ -396,3 +396,47 @@ def test_sliver_merging_never_crosses_an_outline():
         inside = shapely.area(shapely.intersection(polys, outline)) / shapely.area(polys)
         assert not np.any((inside > 1e-9) & (inside < 1 - 1e-9))
     assert abs(shapely.area(polys).sum() - 900.0) < 1e-9 * 900.0
+
+
+@pytest.mark.parametrize("region, sets", [
+    (box(0, 0, 10, 10), [JointSet(0, 1.0), JointSet(90, 1.0)]),
+    (box(-20, -20, 20, 20), [JointSet(dip=50, spacing=1.0), JointSet(dip=130, spacing=1.5),
+                             JointSet(dip=0, spacing=2.0)]),
+    (circle((0, 0), 10), [JointSet(dip=20, spacing=0.7),
+                          JointSet(dip=100, spacing=0.9, trace=3, gap=1, seed=2)]),
+    (box(-25, -25, 25, 25), [JointSet(dip=50, spacing=2.0, within=box(-9, -9, 9, 9)),
+                             JointSet(dip=50, spacing=6.0),
+                             JointSet(dip=130, spacing=2.0, within=box(-9, -9, 9, 9)),
+                             JointSet(dip=130, spacing=6.0)]),
+])
+def test_block_estimate_is_near_the_cut(region, sets):
+    """The estimate cut makes before cutting (area x sin / spacings, plus the lines)."""
+    from blockdem.joint_sets import block_estimate
+    estimate, made = block_estimate(region, sets)[0], len(cut(region, sets))
+    print(f"estimate {estimate:.0f}, cut {made}")
+    assert made <= estimate < 1.5 * made
+
+
+def test_cut_of_too_many_blocks_is_refused_at_once_with_the_estimate():
+    """Spacings of 1e-4 m (millimetres meant as metres?) on a 10 m square: 1e10 blocks,
+    refused before any line is drawn instead of running for minutes; max_blocks sets
+    the cap."""
+    import time
+    start = time.perf_counter()
+    with pytest.raises(MaterialError, match=r"about 1e\+10 blocks .* more than max_blocks = "
+                                            r"2,000,000: are the spacings in metres\?"):
+        cut(box(0, 0, 10, 10), [JointSet(0, 1e-4), JointSet(90, 1e-4)])
+    assert time.perf_counter() - start < 1.0
+    with pytest.raises(MaterialError, match=r"about 121 blocks .* max_blocks = 50"):
+        cut(box(0, 0, 10, 10), [JointSet(0, 1.0), JointSet(90, 1.0)], max_blocks=50)
+    with pytest.raises(MaterialError, match="max_blocks"):
+        cut(box(0, 0, 10, 10), [JointSet(0, 1.0)], max_blocks=0)
+
+
+def test_cut_of_many_blocks_warns(monkeypatch):
+    """Above WARN_BLOCKS (100,000; lowered here to keep the test small) cut warns."""
+    import blockdem.generate
+    monkeypatch.setattr(blockdem.generate, "WARN_BLOCKS", 100)
+    with pytest.warns(bd.InputWarning, match=r"about 121 blocks .* are the spacings in metres"):
+        blocks = cut(box(0, 0, 10, 10), [JointSet(0, 1.0), JointSet(90, 1.0)])
+    assert len(blocks) == 100

@@ -1,6 +1,7 @@
 """Materials are validated when created, naming the parameter and its range."""
 
 import math
+import warnings
 
 import pytest
 
@@ -31,3 +32,25 @@ def test_joint_table_row():
     assert row["tan_friction"] == pytest.approx(1.0)
     assert row["tan_dilation"] == pytest.approx(math.tan(math.radians(10.0)))
     assert math.isinf(row["dilation_limit"])
+
+
+@pytest.mark.parametrize("make, meant", [
+    (lambda: bd.Coulomb(friction=0.6), r"Coulomb\.friction = 0\.6 degrees is almost surely "
+                                         r"in radians: did you mean friction=34\.38"),
+    (lambda: bd.Rock(density=2.6), r"Rock\.density = 2\.6 kg/m\^3 is almost surely t/m\^3 .*"
+                                   r"did you mean density=2600"),
+])
+def test_value_in_the_wrong_unit_warns_with_what_was_meant(make, meant):
+    """Valid, so not refused, but a friction below 1.5 degrees reads as radians and a
+    density below 100 kg/m^3 as t/m^3."""
+    with pytest.warns(bd.InputWarning, match=meant):
+        make()
+
+
+def test_plausible_values_do_not_warn():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", bd.InputWarning)
+        for friction in (0.0, 1.5, 5.0, 30.0, 89.0):
+            bd.Coulomb(friction=friction)
+        for density in (100.0, 1000.0, 2600.0):
+            bd.Rock(density=density)

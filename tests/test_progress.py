@@ -27,6 +27,8 @@ def test_bar_shows_steps_time_and_ratio(capsys, monkeypatch):
     assert "solve" in err and "ratio=" in err and "t=" in err
 
 
+# released from where it was placed, touching (Model.run warns: static before dynamic)
+@pytest.mark.filterwarnings("ignore::blockdem.InputWarning")
 def test_no_bar_when_turned_off(capsys):
     model = _model()
     model.progress = False

@@ -579,6 +579,8 @@ def _allowed(value, low, high, low_in):
     return high is None or v < high
 
 
+# values anywhere in the range: a friction in radians or a density in t/m^3 warns
+@pytest.mark.filterwarnings("ignore::blockdem.InputWarning")
 @examples(300)
 @given(st.dictionaries(st.sampled_from(sorted(COULOMB)), VALUES, max_size=4))
 def test_coulomb_constructs_or_names_the_bad_parameter(kwargs):
@@ -600,6 +602,8 @@ def test_coulomb_constructs_or_names_the_bad_parameter(kwargs):
     assert "range" in msg, msg
 
 
+# values anywhere in the range: a friction in radians or a density in t/m^3 warns
+@pytest.mark.filterwarnings("ignore::blockdem.InputWarning")
 @examples(100)
 @given(VALUES)
 def test_rock_constructs_or_names_density(density):

@@ -86,6 +86,8 @@ def _hanging(tension_over_weight):
     return model, block
 
 
+# released from where it was placed, touching (Model.run warns: static before dynamic)
+@pytest.mark.filterwarnings("ignore::blockdem.InputWarning")
 def test_tension_holds_below_limit_and_fails_above():
     holds, block = _hanging(1.1)
     holds.gravity = np.zeros(2)

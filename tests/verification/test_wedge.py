@@ -48,6 +48,8 @@ def _critical(model, wedge):
     return weight / (2.0 * H * math.tan(math.radians(PHI) - ALPHA))
 
 
+# released from where it was placed, touching (Model.run warns: static before dynamic)
+@pytest.mark.filterwarnings("ignore::blockdem.InputWarning")
 def test_unclamped_wedge_falls_freely():
     model, wedge = _roof(clamp=0.0)
     model.gravity = np.array([0.0, -G])
