@@ -94,14 +94,16 @@ def explain(trouble, blocks, contacts, table, gravity, trace, step, dt, dt_limit
     pair = "" if joint is None else f" between blocks {joint['a']} and {joint['b']}"
     soft = joint is not None and joint["closure"] > SOFT_CLOSURE * joint["rounding"]
     if jump > TUNNEL_JUMP and not soft:
+        what = (f"a corner passed through another block's rounded core in one step (its "
+                f"overlap{pair} went from {last - jump:.2g} to {last:.2g} of the rounding)")
         speed = np.hypot(blocks.vel[:, 0], blocks.vel[:, 1])
-        fastest = float(np.max(speed[np.isfinite(speed)], initial=0.0))
-        reach = "" if joint is None else f" against a rounding of {joint['rounding']:.3g} m"
-        return (f"a corner passed through another block's rounded core in one step (its "
-                f"overlap{pair} went from {last - jump:.2g} to {last:.2g} of the rounding)",
-                step_cause if over_limit else
-                f"{step_cause}, or a speed that carries a block past its rounding in one "
-                f"step: the fastest moves {fastest * dt:.3g} m a step{reach}")
+        travel = float(np.max(speed[np.isfinite(speed)], initial=0.0)) * dt
+        if over_limit or joint is None or travel <= TUNNEL_JUMP * joint["rounding"]:
+            return what, step_cause
+        return what, (f"a speed that carries a block past its rounding in one step: the "
+                      f"fastest moves {travel:.3g} m a step against a rounding of "
+                      f"{joint['rounding']:.3g} m (a smaller model.dt, or a larger rounding, "
+                      f"keeps a step below it)")
     what = (f"the overlap{pair} grew beyond the rounding over {steps} steps (from "
             f"{ADVISED_CLOSURE:g} to {last:.2g} of rA + rB), not in one step")
     if over_limit:

@@ -141,3 +141,35 @@ def test_energy_grown_under_deep_overlaps_names_the_soft_joint():
     print(message)
     assert re.search(r"overlaps up to 0\.\d+ of the rounding", message)
     assert "joints too soft for the load" in message and "time step" not in message
+
+
+def test_one_step_plunge_names_the_speed():
+    """A block sent 0.6 m into the one below in one step, at a stable time step: the
+    overlap jumps from nothing past the rounding, and the cause is the speed."""
+    model = _stack()
+    model.cycle(5)
+    model.set_velocity(3, (0.0, -0.6 / model.dt))
+    with pytest.raises(bd.InstabilityError) as err:
+        model.cycle(3)
+    message = str(err.value)
+    print(message)
+    assert re.search(r"passed through another block's rounded core in one step \(its overlap "
+                     r"between blocks 3 and 2 went from [0-9.e-]+ to [0-9.]+ of the rounding", message)
+    assert "a speed that carries a block past its rounding in one step: the fastest moves " \
+           "0.6 m a step against a rounding of 0.04 m" in message
+
+
+def test_growth_reads_the_trace():
+    """diagnose.growth: the last value, its last step's rise, and the steps in a row above
+    a tenth of the rounding, over a trace that wraps around."""
+    from blockdem.diagnose import TRACE_STEPS, growth, new_trace
+    trace = new_trace()
+    step = TRACE_STEPS + 5
+    for s, value in zip(range(step - 9, step + 1), np.linspace(0.05, 1.1, 10)):
+        trace[s % TRACE_STEPS] = value
+    last, jump, steps = growth(trace, step)
+    assert last == pytest.approx(1.1) and jump == pytest.approx(1.05 / 9)
+    assert steps == 9                              # 0.05 is below a tenth
+    trace = new_trace()
+    trace[step % TRACE_STEPS], trace[(step - 1) % TRACE_STEPS] = 1.3, 0.01
+    assert growth(trace, step) == pytest.approx((1.3, 1.29, 1))
