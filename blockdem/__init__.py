@@ -28,7 +28,8 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BlockdemError", "GeometryError", "InputWarning", "InstabilityError", "MaterialError",
-    "OverlapError", "TimeStepError", "JointSet", "box", "circle", "cut", "horseshoe", "Coulomb", "Rock",
+    "OverlapError", "TimeStepError", "JointSet", "box", "circle", "cut", "horseshoe", "Coulomb",
+    "Rock",
     "ContactTable", "History", "Model", "Sleep", "SolveResult", "ContactKind", "ContactState",
     "plot", "plot_history", "save_figure",
 ]

@@ -154,7 +154,8 @@ def test_one_step_plunge_names_the_speed():
     message = str(err.value)
     print(message)
     assert re.search(r"passed through another block's rounded core in one step \(its overlap "
-                     r"between blocks 3 and 2 went from [0-9.e-]+ to [0-9.]+ of the rounding", message)
+                     r"between blocks 3 and 2 went from [0-9.e-]+ to [0-9.]+ of the rounding",
+                     message)
     assert "a speed that carries a block past its rounding in one step: the fastest moves " \
            "0.6 m a step against a rounding of 0.04 m" in message
 
