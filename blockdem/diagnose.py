@@ -68,13 +68,32 @@ def growth(trace, step):
 
 def explain(trouble, blocks, contacts, table, gravity, trace, step, dt, dt_limit,
             created=0.0):
-    """(what happened, likely cause): two sentences for the InstabilityError of a run
-    that `trouble` stopped at `step`.
+    """The message of the InstabilityError of a run that `trouble` stopped at `step`:
+    what happened, the blocks (those with non-finite values, else the two fastest), the
+    deepest overlap, and the likely cause.
 
     blocks, contacts: state.Blocks and state.Contacts as the step left them; table: the
     joint table; gravity: (gx, gy) m/s^2; trace: the deepest-overlap trace (new_trace);
     dt, dt_limit: the step and its stable limit (s); created: the energy made from
     nothing as a fraction of the energy in play (Trouble.ENERGY)."""
+    b, c = blocks, contacts
+    speed = np.hypot(b.vel[:, 0], b.vel[:, 1])
+    speed[~np.isfinite(speed)] = np.inf
+    bad = np.flatnonzero(~np.isfinite(b.pos).all(axis=1) | ~np.isfinite(b.vel).all(axis=1))
+    if not bad.size:
+        bad = np.argsort(speed)[::-1][:2]
+    deep = ""
+    if c.n:
+        k = int(np.argmin(c.gap / (b.radius[c.a] + b.radius[c.b])))
+        deep = f"; deepest overlap {-c.gap[k]:.3g} m between blocks {c.a[k]} and {c.b[k]}"
+    what, cause = _diagnose(trouble, blocks, contacts, table, gravity, trace, step, dt,
+                            dt_limit, created)
+    return (f"run went unstable at step {step}: {what}; blocks {bad.tolist()} (fastest "
+            f"{np.max(speed):.3g} m/s){deep}.  Likely cause: {cause}.")
+
+
+def _diagnose(trouble, blocks, contacts, table, gravity, trace, step, dt, dt_limit, created):
+    """(what happened, likely cause) of explain."""
     over_limit = dt > dt_limit * (1.0 + 1e-9)
     step_cause = (f"the time step {dt:.3g} s is above the stable limit {dt_limit:.3g} s"
                   if over_limit else
@@ -207,17 +226,17 @@ def warn_soft_joints(blocks, table, gravity):
 def warn_unloaded(blocks, contacts, gravity, touch):
     """Warn (InputWarning) when a run starts from touching contacts that carry no force
     under gravity: blocks placed on their supports and released bounce on their joints,
-    and a block that should stick creeps."""
+    and a block that should stick creeps.  Returns False (nothing more to check)."""
     b, c = blocks, contacts
     g = float(np.linalg.norm(gravity))
     if g == 0.0 or not c.n:
-        return
+        return False
     weight = g * np.maximum(np.where(b.inv_mass[c.a] > 0, b.mass[c.a], 0.0),
                             np.where(b.inv_mass[c.b] > 0, b.mass[c.b], 0.0))
     idle = np.flatnonzero((c.gap <= touch) & (weight > 0)
                           & (np.abs(c.fn) <= UNLOADED_FRACTION * weight))
     if not len(idle):
-        return
+        return False
     k = idle[0]
     warnings.warn(
         f"Model.run: {len(idle)} touching contacts carry no force under gravity (e.g. "
@@ -226,6 +245,7 @@ def warn_unloaded(blocks, contacts, gravity, touch):
         f"static load) and a block that should stick creeps.  Bring the model to equilibrium "
         f"first with solve() (for a slope: under the normal part of gravity, then tilt it); "
         f"see README, 'Static before dynamic'", InputWarning, stacklevel=3)
+    return False
 
 
 def insitu_sign(stress, gradient, px, py, gravity):

@@ -354,10 +354,9 @@ class Model(Stages, Readout):
                           self._thread_count()) as stepping:
                 for _ in range(steps):
                     self._cycle(dt, alpha)
-                    if placed:
-                        placed = False
-                        warn_unloaded(self._blocks, self._contacts, self.gravity,
-                                      self._lifecycle.touch)
+                    if placed:   # once, after the first step's laws
+                        placed = warn_unloaded(self._blocks, self._contacts, self.gravity,
+                                               self._lifecycle.touch)
                     if stepping.tick(self.time):
                         break
         finally:
@@ -575,10 +574,9 @@ class Model(Stages, Readout):
             self._unstable(dt, Trouble.NON_FINITE)
         if deepest > 1.0:
             self._unstable(dt, Trouble.OVERLAP)
-        if self.step % ENERGY_CHECK_EVERY == 0:
-            created = self._energy_created()
-            if created > ENERGY_CREATED_LIMIT:
-                self._unstable(dt, Trouble.ENERGY, created)
+        if self.step % ENERGY_CHECK_EVERY == 0 and (
+                created := self._energy_created()) > ENERGY_CREATED_LIMIT:
+            self._unstable(dt, Trouble.ENERGY, created)
         if self.step % CHECKPOINT_EVERY == 0:
             self._keep_good()
         for record in self._histories.values():
@@ -608,19 +606,8 @@ class Model(Stages, Readout):
         """Stop a run that went unstable (a diagnose.Trouble; created: the energy made
         from nothing, as a fraction): name the step, the blocks and the likely cause
         (diagnose.explain), and roll the model back to its last good state."""
-        b, c = self._blocks, self._contacts
-        speed = np.hypot(b.vel[:, 0], b.vel[:, 1])
-        speed[~np.isfinite(speed)] = np.inf
-        bad = np.flatnonzero(~np.isfinite(b.pos).all(axis=1) | ~np.isfinite(b.vel).all(axis=1))
-        if not bad.size:
-            bad = np.argsort(speed)[::-1][:2]
-        step = self.step
-        deep = ""
-        if c.n:
-            k = int(np.argmin(c.gap / (b.radius[c.a] + b.radius[c.b])))
-            deep = f"; deepest overlap {-c.gap[k]:.3g} m between blocks {c.a[k]} and {c.b[k]}"
-        why, cause = explain(trouble, b, c, self._table(), self.gravity, self._trace, step, dt,
-                             self.dt_limit, created)
+        message = explain(trouble, self._blocks, self._contacts, self._table(), self.gravity,
+                          self._trace, self.step, dt, self.dt_limit, created)
         self._trace[:] = np.nan
         blocks, contacts, self.time, self.step = self._good[:4]
         self._ledger = self._good[4].copy()
@@ -630,10 +617,7 @@ class Model(Stages, Readout):
         self._blocks.quiet[:] = 0
         self._lifecycle.shapes_changed(self._blocks.n)
         self._lifecycle.place_vertices(self._blocks)
-        raise InstabilityError(
-            f"run went unstable at step {step}: {why}; blocks {bad.tolist()} (fastest "
-            f"{np.max(speed):.3g} m/s){deep}.  Likely cause: {cause}.  The model was rolled "
-            f"back to step {self.step}.")
+        raise InstabilityError(f"{message}  The model was rolled back to step {self.step}.")
 
     def _energy_created(self):
         """Energy the run made from nothing, as a fraction of the most energy in play so
