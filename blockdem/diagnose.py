@@ -240,8 +240,8 @@ def warn_unloaded(blocks, contacts, gravity, touch):
     k = idle[0]
     warnings.warn(
         f"Model.run: {len(idle)} touching contacts carry no force under gravity (e.g. "
-        f"between blocks {c.a[k]} and {c.b[k]}): released from there, an undamped run bounces "
-        f"the blocks on their joints (the normal springs swing between zero and twice their "
+        f"between blocks {c.a[k]} and {c.b[k]}): released from there, the blocks bounce on "
+        f"their joints (undamped, the normal springs swing between zero and twice their "
         f"static load) and a block that should stick creeps.  Bring the model to equilibrium "
         f"first with solve() (for a slope: under the normal part of gravity, then tilt it); "
         f"see README, 'Static before dynamic'", InputWarning, stacklevel=3)
