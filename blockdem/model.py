@@ -12,7 +12,6 @@ pipeline's buffers are in contact/lifecycle.py.
 
 import dataclasses
 import math
-import time
 import warnings
 
 import numba
@@ -31,8 +30,8 @@ from .integrate import (AWAKE, SAFETY_FACTOR, WAKE_FACTOR, Sleep, SleepLimits, d
                         integrate, mass_scaling, stable_dt)
 from .laws import coulomb, gather_forces
 from .materials import Coulomb, JointColumn, Rock, checked_joints, joint_table
-from .progress import Stepping
-from .readout import Readout, _readonly
+from .progress import StageClock, Stepping, no_clock
+from .readout import Readout
 from .results import ContactTable, History, SolveResult
 from .stages import InsituField, Relaxation, Stages
 from .state import BlockFlag, Blocks, Contacts, ContactState
@@ -110,7 +109,7 @@ class Model(Stages, Readout):
         self._ledger = new_ledger()  # energy.Ledger slots (J)
         self._stage_times = {}      # seconds per stage of the cycle, when timing
         self._table_key, self._table_cache = None, None   # joint table and the laws it is of
-        self._clock = _no_clock
+        self._clock = no_clock
         self._trace = new_trace()   # deepest overlap of recent steps (diagnose.growth)
 
     # ---------------------------------------------------------------- building
@@ -230,16 +229,6 @@ class Model(Stages, Readout):
             self._blocks.quiet[:] = 0
         else:
             self._blocks.quiet[ids] = 0
-
-    @property
-    def asleep(self):
-        """bool[n]: free blocks that are asleep (Model.sleep), not integrated this step."""
-        b = self._blocks
-        rule = self._sleep_rule()
-        if rule is None:
-            return np.zeros(b.n, dtype=bool)
-        free = (b.flags & int(BlockFlag.FIXED | BlockFlag.REMOVED)) == 0
-        return _readonly(free & (b.quiet >= rule.steps))
 
     def _sleep_rule(self):
         """Model.sleep as a Sleep, or None when off."""
@@ -608,7 +597,7 @@ class Model(Stages, Readout):
     def time_stages(self, on=True):
         """Start (and reset) or stop timing the stages of the cycle (stage_times)."""
         self._stage_times = {}
-        self._clock = _StageClock(self._stage_times) if on else _no_clock
+        self._clock = StageClock(self._stage_times) if on else no_clock
 
     def _table(self):
         """The joint table of the kernels, rebuilt only when model.joints changed (the
@@ -765,23 +754,6 @@ class Model(Stages, Readout):
                                 f"blockdem checkpoint") from None
         model._keep_good()
         return model
-
-
-def _no_clock(stage):
-    """The stage clock when nobody is timing: does nothing."""
-
-
-class _StageClock:
-    """Adds the time since its last call to the stage named in this call."""
-
-    def __init__(self, totals):
-        self.totals = totals
-        self.last = time.perf_counter()
-
-    def __call__(self, stage):
-        now = time.perf_counter()
-        self.totals[stage] = self.totals.get(stage, 0.0) + now - self.last
-        self.last = now
 
 
 def _real(value):

@@ -1,5 +1,6 @@
 """The surroundings of a stepping loop: a tqdm progress bar, Ctrl-C that stops cleanly
-at the end of a step, and the number of threads the parallel kernels use.
+at the end of a step, the number of threads the parallel kernels use, and the clock of
+Model.time_stages.
 
 Used by Model.run, Model.solve and Model.cycle around their loops; knows nothing of the
 model beyond what it is told each step.
@@ -8,6 +9,7 @@ model beyond what it is told each step.
 import signal
 import sys
 import threading
+import time
 
 import numba
 from tqdm.auto import tqdm
@@ -78,3 +80,20 @@ class Stepping:
         if self._bar is not None:
             self._bar.close()
         return False
+
+
+def no_clock(stage):
+    """The stage clock when nobody is timing: does nothing."""
+
+
+class StageClock:
+    """Adds the time since its last call to the stage named in this call."""
+
+    def __init__(self, totals):
+        self.totals = totals
+        self.last = time.perf_counter()
+
+    def __call__(self, stage):
+        now = time.perf_counter()
+        self.totals[stage] = self.totals.get(stage, 0.0) + now - self.last
+        self.last = now

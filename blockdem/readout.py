@@ -99,6 +99,16 @@ class Readout:
         return b.vert_world[b.vert_start[i]:b.vert_start[i + 1]].copy()
 
     @property
+    def asleep(self):
+        """bool[n]: free blocks that are asleep (Model.sleep), not integrated this step."""
+        b = self._blocks
+        rule = self._sleep_rule()
+        if rule is None:
+            return np.zeros(b.n, dtype=bool)
+        free = (b.flags & int(BlockFlag.FIXED | BlockFlag.REMOVED)) == 0
+        return _readonly(free & (b.quiet >= rule.steps))
+
+    @property
     def contacts(self):
         """ContactTable of the live contacts (copies)."""
         c = self._contacts

@@ -295,6 +295,8 @@ def test_settling_discs_with_damping_patch_from_no_contact():
     assert np.isfinite(model.position).all() and abs(balance) < 0.01
 
 
+# the slab is placed from rest, not solved first: run() says so (InputWarning), rightly
+@pytest.mark.filterwarnings("ignore::blockdem.InputWarning")
 def test_slab_sliding_off_a_ledge_with_dashpots():
     """A slab slides down a 25 degree joint (friction 20) under run(viscous=0.2), off the
     ledge and onto a base 0.4 m below: 13,000 steps through sliding, free flight (no

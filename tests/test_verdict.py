@@ -68,12 +68,14 @@ def test_a_coasting_block_is_not_in_equilibrium():
 
 
 def test_in_situ_stress_of_the_wrong_sign_is_not_reported_converged():
-    """Compression given positive: the field is tension, the boundary tractions pull the
-    rock mass apart and the blocks fly off."""
+    """Compression given positive: insitu warns that it is probably a sign mistake; the
+    field is tension, the boundary tractions pull the rock mass apart and the blocks fly
+    off, and solve says so."""
     model = bd.Model(gravity=(0.0, -9.81), joint=bd.Coulomb(kn=1e10, ks=1e9, friction=35.0))
     model.add_blocks(bd.cut(bd.box(-10, -10, 10, 10), [bd.JointSet(dip=30, spacing=2.0),
                                                        bd.JointSet(dip=120, spacing=2.5)]))
-    model.insitu(2e6, 4e6, -0.5e6, gradient=(-0.5 * RHO_G, -RHO_G, 0.0), datum=10.0)
+    with pytest.warns(bd.InputWarning, match="did you mean insitu"):
+        model.insitu(2e6, 4e6, -0.5e6, gradient=(-0.5 * RHO_G, -RHO_G, 0.0), datum=10.0)
     for side in ("left", "right", "top", "bottom"):
         model.boundary("traction", side)
     model.boundary("roller", "bottom")
