@@ -29,9 +29,11 @@ END_TOLERANCE = 1e-9
 PARALLEL_DEGREES = 10.0
 _COS_PARALLEL = np.cos(np.radians(PARALLEL_DEGREES))
 _NONE = (-1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)       # what _touch returns for no contact
-# The helpers below are inlined by numba itself (inline='always'): a call left to LLVM
-# passes each array with an atomic reference count, which made the narrow phase 1.8x
-# slower on one thread and kept two threads from scaling.
+# Helpers that take arrays are inlined by numba itself (inline='always'): a call passes
+# each array with a reference count, incremented and decremented atomically.  numba
+# compiles an inlined helper again at every call site, so the hot path holds one copy
+# of each, and the rare paths call a compiled copy (_touch_apart, _nearest_apart).
+# Helpers of scalars alone are plain calls, which LLVM inlines.
 
 
 @njit(cache=True, parallel=True)
@@ -93,17 +95,17 @@ def _param(cx, cy, j, cw, ed, el):
     return ((cx - cw[j, 0]) * ed[j, 2] + (cy - cw[j, 1]) * ed[j, 3]) / el[j, 1]
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _interior(t):
     return END_TOLERANCE < t < 1.0 - END_TOLERANCE
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _next(v, start, end):
     return v + 1 if v + 1 < end else start
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _prev(v, start, end):
     return v - 1 if v > start else end - 1
 
@@ -169,7 +171,14 @@ def _nearest_back(k, sa, ea, a_disc, cw, ed, el, candidates, near, g0, g1):
     for q in range(g0, g1):
         if candidates[q, 2] == k:
             return near[q] % 2, near[q] // 2
-    return _nearest(cw[k, 0], cw[k, 1], sa, ea, a_disc, cw, ed, el)
+    return _nearest_apart(cw[k, 0], cw[k, 1], sa, ea, a_disc, cw, ed, el)
+
+
+@njit(cache=True)
+def _nearest_apart(cx, cy, sb, eb, b_disc, cw, ed, el):
+    """_nearest as a function of its own, for the few back-queries the pair's candidates
+    do not answer: _touch, inlined twice, keeps no copy of it."""
+    return _nearest(cx, cy, sb, eb, b_disc, cw, ed, el)
 
 
 @njit(cache=True, inline='always')
@@ -256,19 +265,21 @@ def _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
             return _NONE                       # b reports it, corner against a's edge
         if back_feature == i and ia > ib:
             return _NONE                       # mutual corner-corner: the lower id keeps it
-    # contact length: half the overlap of each edge at this corner with b's edge(s)
+    # contact length: half the overlap of each edge at this corner (ip into it, i out of
+    # it) with b's edge; at a corner-corner touch, the larger with b's two edges there
     length = 0.0
     if not (a_disc or b_disc):
         ip = _prev(i, sa, ea)
         vw = vert_world
-        if kind == _CE:
-            length = 0.5 * (_shared_length(vw, ed, el, ip, feature)
-                            + _shared_length(vw, ed, el, i, feature))
-        else:
-            kp = _prev(feature, sb, eb)
-            length = 0.5 * (
-                max(_shared_length(vw, ed, el, ip, kp), _shared_length(vw, ed, el, ip, feature))
-                + max(_shared_length(vw, ed, el, i, kp), _shared_length(vw, ed, el, i, feature)))
+        kp = _prev(feature, sb, eb)
+        share_ip = 0.0
+        for e in (ip, i):
+            share = _shared_length(vw, ed, el, e, feature)
+            if kind == _CC:
+                share = max(_shared_length(vw, ed, el, e, kp), share)
+            if e == ip:
+                share_ip = share
+        length = 0.5 * (share_ip + share)
         length = max(length, corner_length[i])
     elif a_disc:
         length = corner_length[i]
@@ -281,6 +292,15 @@ def _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
     py = cy - ny * (ra + 0.5 * gap)
     along = (vert_world[i, 0] - px) * -ny + (vert_world[i, 1] - py) * nx
     return 2 * feature + kind, nx, ny, px - ny * along, py + nx * along, gap, length
+
+
+@njit(cache=True)
+def _touch_apart(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
+                 corner_length, radius, flags, tol, candidates, near, g0, g1):
+    """_touch as a function of its own, for the rare second contact of a corner nested in
+    a reflex corner: narrow_phase inlines _touch once, for the first."""
+    return _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
+                  corner_length, radius, flags, tol, candidates, near, g0, g1)
 
 
 @njit(cache=True)
@@ -413,9 +433,9 @@ def narrow_phase(candidates, groups, vert_start, core_world, vert_world, edge_wo
                     if convex[reflex] or edge == feature:
                         continue
                     if _interior(_param(cx, cy, edge, cw, ed, el)):
-                        touch = _touch(ia, ib, i, _CE, edge, vert_start, cw, vert_world, ed, el,
-                                       convex, corner_length, radius, flags, tol, candidates,
-                                       near, g0, g1)
+                        touch = _touch_apart(ia, ib, i, _CE, edge, vert_start, cw, vert_world, ed,
+                                             el, convex, corner_length, radius, flags, tol,
+                                             candidates, near, g0, g1)
                         if touch[0] >= 0:
                             second = touch
             same = first[0] == out_code[2 * k] and second[0] == out_code[2 * k + 1]
