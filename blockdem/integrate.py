@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from .errors import BlockdemError
+from .jit import parallel
 from .state import BlockFlag
 
 _FIXED = int(BlockFlag.FIXED)
@@ -73,7 +74,7 @@ class Sleep:
             raise BlockdemError(f"Sleep: steps = {self.steps!r}; allowed: a whole number >= 1")
 
 
-@njit(cache=True, parallel=True)
+@parallel
 def integrate(pos, vel, angle, omega, force, moment, ext_force, ext_moment, mass, inv_mass,
               inv_inertia, reach, flags, load, gravity, dt, alpha, energy, quiet,
               sleep_force, sleep_speed, sleep_steps):

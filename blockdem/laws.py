@@ -9,6 +9,7 @@ the contact forces into forces and moments on the blocks.
 import numpy as np
 from numba import njit, prange
 
+from .jit import parallel
 from .state import ContactState
 
 _BONDED = int(ContactState.BONDED)
@@ -22,7 +23,7 @@ _OPENED = int(ContactState.OPENED)
 OPENING_TOLERANCE = 1e-12
 
 
-@njit(cache=True, parallel=True)
+@parallel
 def coulomb(a, b, normal, point, gap, length, material, un0, us, fn, fs, state,
             pos, vel, omega, inv_mass, radius, table, dt, viscous, force_out, energy, quiet,
             wake_speed):

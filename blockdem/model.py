@@ -9,6 +9,7 @@ fixing them, choosing the time step, and the three ways to advance (cycle, run, 
 import math
 import time
 import warnings
+from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numba
@@ -23,6 +24,7 @@ from .contact.persist import (carry_slots, compact, contact_keys, inherit, key_w
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
 from .geometry import as_polygon, as_polygons_and_shapes, first_overlap
 from .integrate import SAFETY_FACTOR, WAKE_FACTOR, Sleep, integrate, mass_scaling, stable_dt
+from .jit import serial
 from .laws import OPENING_TOLERANCE, coulomb, gather_forces
 from .materials import Coulomb, Rock, joint_table
 from .progress import Stepping
@@ -54,6 +56,14 @@ STRADDLE_FRACTION = 1e-3
 PATCH_FRACTION = 0.25
 # Models with fewer live blocks step on one thread (see Model._thread_count).
 PARALLEL_MIN_BLOCKS = 2000
+# The kernels with a parallel loop, called through Model._kernels: these, or their serial
+# twins (blockdem.jit) while the model steps on one thread, so that a small model's first
+# run compiles no parallel kernel.  Both give the same results on one thread.
+Kernels = namedtuple("Kernels", "place_vertices narrow_phase put_geometry compact coulomb "
+                                "integrate")
+PARALLEL_KERNELS = Kernels(place_vertices, narrow_phase, put_geometry, compact, coulomb,
+                           integrate)
+SERIAL_KERNELS = Kernels(*(serial(kernel) for kernel in PARALLEL_KERNELS))
 # Loops shorter than this show no progress bar unless asked to.
 PROGRESS_MIN_STEPS = 2000
 # Steps between checks for blocks that fall or slide away.
@@ -226,6 +236,7 @@ class Model:
         self._stage_times = {}      # seconds per stage of the cycle, when timing
         self._table_key, self._table_cache = None, None   # joint table and the laws it is of
         self._clock = _no_clock
+        self._kernels = SERIAL_KERNELS     # set by _loop_threads before each loop
 
     # ---------------------------------------------------------------- building
     def add_block(self, vertices, rock=None, fixed=False, joint=None):
@@ -469,7 +480,7 @@ class Model:
         self._check_histories()
         self._keep_good()
         with Stepping(steps, "cycle", self._show(progress, steps),
-                      self._thread_count()) as stepping:
+                      self._loop_threads()) as stepping:
             for _ in range(steps):
                 self._cycle(dt, self.damping)
                 if stepping.tick(self.time):
@@ -496,7 +507,7 @@ class Model:
         self._keep_good()
         try:
             with Stepping(steps, "run", self._show(progress, steps),
-                          self._thread_count()) as stepping:
+                          self._loop_threads()) as stepping:
                 for _ in range(steps):
                     self._cycle(dt, alpha)
                     if stepping.tick(self.time):
@@ -546,7 +557,7 @@ class Model:
         self._sleep_cap = None
         try:
             with Stepping(None, "solve", self._show(progress, max_steps),
-                          self._thread_count()) as stepping:
+                          self._loop_threads()) as stepping:
                 while steps < max_steps and not converged:
                     self._cycle(dt, alpha, inv_mass, inv_inertia)
                     history[steps] = self._ratio
@@ -781,6 +792,13 @@ class Model:
         live = int(np.count_nonzero((self._blocks.flags & int(BlockFlag.REMOVED)) == 0))
         return numba.config.NUMBA_NUM_THREADS if live >= PARALLEL_MIN_BLOCKS else 1
 
+    def _loop_threads(self):
+        """Threads for the next loop (_thread_count), and the kernels for them: the
+        serial twins on one thread."""
+        threads = self._thread_count()
+        self._kernels = SERIAL_KERNELS if threads == 1 else PARALLEL_KERNELS
+        return threads
+
     def _show(self, progress, steps):
         """Whether to show a bar: the call's choice, else the model's, else for long loops
         on a terminal."""
@@ -833,17 +851,17 @@ class Model:
         c = self._contacts
         clock("narrow")
         # 3. contact laws
-        deepest = coulomb(c.a, c.b, c.normal, c.point, c.gap, c.length, c.material, c.un0, c.us,
-                          c.fn, c.fs, c.state, b.pos, b.vel, b.omega, b.inv_mass, b.radius, table,
-                          dt, self.viscous, self._force_c, self._ledger, self._quiet,
-                          WAKE_FACTOR * sleep_speed)
+        deepest = self._kernels.coulomb(
+            c.a, c.b, c.normal, c.point, c.gap, c.length, c.material, c.un0, c.us, c.fn, c.fs,
+            c.state, b.pos, b.vel, b.omega, b.inv_mass, b.radius, table, dt, self.viscous,
+            self._force_c, self._ledger, self._quiet, WAKE_FACTOR * sleep_speed)
         clock("law")
         # 4. sum forces onto blocks
         gather_forces(c.a, c.b, c.point, self._force_c, b.pos, b.force, b.moment, self._load)
         clock("sum")
         # 5. integrate motion
         ext_force, ext_moment = self._external_loads()
-        worst, applied, worst_asleep = integrate(
+        worst, applied, worst_asleep = self._kernels.integrate(
             b.pos, b.vel, b.angle, b.omega, b.force, b.moment, ext_force, ext_moment, b.mass,
             inv_mass, inv_inertia, b.reach, b.flags, self._load, self.gravity, dt, alpha,
             self._ledger, self._quiet, sleep_force, sleep_speed, sleep_steps)
@@ -916,8 +934,8 @@ class Model:
         """World vertices and edge directions where the blocks are now."""
         b = self._blocks
         local, world, _ = self._edge_data()
-        place_vertices(b.pos, b.angle, b.vert_local, b.core_local, b.vert_start, b.vert_world,
-                       b.core_world, local, world)
+        self._kernels.place_vertices(b.pos, b.angle, b.vert_local, b.core_local, b.vert_start,
+                                     b.vert_world, b.core_world, local, world)
 
     def _travel(self):
         b = self._blocks
@@ -963,15 +981,16 @@ class Model:
         if in_place and self._row_of is None:          # a loaded checkpoint
             self._row_of = slot_rows(c.slot, 2 * k)
         _, edge_world, edge_length = self._edge_data()
-        changed = narrow_phase(self._candidates, self._groups, b.vert_start, b.core_world,
-                               b.vert_world, edge_world, edge_length, b.convex, b.corner_length,
-                               b.radius, b.flags, tol, codes, floats, near, changed_at,
-                               self._quiet, sleep_steps, not in_place,
-                               self._row_of if in_place else codes,     # (unread if not)
-                               c.normal, c.point, c.gap, c.length)
+        changed = self._kernels.narrow_phase(
+            self._candidates, self._groups, b.vert_start, b.core_world, b.vert_world, edge_world,
+            edge_length, b.convex, b.corner_length, b.radius, b.flags, tol, codes, floats, near,
+            changed_at, self._quiet, sleep_steps, not in_place,
+            self._row_of if in_place else codes,     # (unread if not)
+            c.normal, c.point, c.gap, c.length)
         if not (in_place and self._patch(changed, tol)):
             if in_place:        # the unchanged contacts' new geometry is in their rows
-                put_geometry(c.slot, c.normal, c.point, c.gap, c.length, changed_at, floats)
+                self._kernels.put_geometry(c.slot, c.normal, c.point, c.gap, c.length,
+                                           changed_at, floats)
             self._relist_contacts(tol)
         if len(self._force_c) != self._contacts.n:
             self._force_c = np.zeros((self._contacts.n, 2))
@@ -1006,8 +1025,8 @@ class Model:
         codes, floats, _, _ = self._narrow_out
         new = Contacts()
         (new.a, new.b, new.corner, new.feature, new.kind, new.sub, new.slot, new.material,
-         new.normal, new.point, new.gap, new.length) = compact(codes, floats, self._candidates,
-                                                               b.joint)
+         new.normal, new.point, new.gap, new.length) = self._kernels.compact(
+            codes, floats, self._candidates, b.joint)
         new.n = len(new.a)
         reach = b.radius[new.a] + b.radius[new.b] + tol
         if self._relisted:        # new candidates: find each contact by its key

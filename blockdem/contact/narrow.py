@@ -16,6 +16,7 @@ shared segment, each carrying half its length.
 import numpy as np
 from numba import njit, prange
 
+from ..jit import parallel
 from ..state import BlockFlag, ContactKind
 
 _DISC = int(BlockFlag.DISC)
@@ -36,7 +37,7 @@ _NONE = (-1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)       # what _touch returns for no co
 # Helpers of scalars alone are plain calls, which LLVM inlines.
 
 
-@njit(cache=True, parallel=True)
+@parallel
 def place_vertices(pos, angle, vert_local, core_local, vert_start, vert_world, core_world,
                    edge_local, edge_world):
     """World coordinates of polygon and core vertices (m) and the directions of their
@@ -371,7 +372,7 @@ def _put_row(touch, r, out_f):
     out_f[r, 3], out_f[r, 4], out_f[r, 5] = touch[4], touch[5], touch[6]
 
 
-@njit(cache=True, parallel=True)
+@parallel
 def narrow_phase(candidates, groups, vert_start, core_world, vert_world, edge_world, edge_length,
                  convex, corner_length, radius, flags, tol, out_code, out_f, near, changed_at,
                  quiet, sleep_steps, everything, row_of, normal, point, gap, length):

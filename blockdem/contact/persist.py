@@ -19,6 +19,8 @@ those rows in place, by the same rules, instead of compacting all of them anew.
 import numpy as np
 from numba import njit, prange
 
+from ..jit import parallel
+
 
 def key_width(vert_start):
     """Room in a key for the local corner numbers of both blocks of a pair, twice (a
@@ -139,7 +141,7 @@ def carry_slots(old_slot, old_feature, old_point, new_slot, new_feature, new_poi
 _CHUNK = 4096
 
 
-@njit(cache=True, parallel=True)
+@parallel
 def put_geometry(slot, normal, point, gap, length, changed_at, floats):
     """The geometry of the contacts of unchanged candidates (changed_at[k] = 0) back
     into their rows of narrow_phase's output, which then holds it only for the changed
@@ -153,7 +155,7 @@ def put_geometry(slot, normal, point, gap, length, changed_at, floats):
         floats[r, 4], floats[r, 5] = gap[c], length[c]
 
 
-@njit(cache=True, parallel=True)
+@parallel
 def compact(codes, floats, candidates, joint):
     """The rows of narrow_phase's output that hold a contact, as contact arrays:
     (a, b, corner, feature, kind, sub, slot, material, normal, point, gap, length);
