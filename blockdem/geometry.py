@@ -610,8 +610,8 @@ def _pairwise_sum(a, n):
     bit: runs of up to 128 summed by `_block_sum`, longer runs halved (at a multiple of
     8) and the halves added, left + right.  The halving runs on an explicit stack, as a
     cached numba function must not call itself."""
-    if n <= 128:
-        return _block_sum(a, 0, n)
+    if n <= 128:             # (an int64 start: a literal 0 would compile _block_sum again)
+        return _block_sum(a, np.int64(0), n)
     lo_s = np.empty(192, dtype=np.int64)     # tasks: (start, length, combine?)
     n_s = np.empty(192, dtype=np.int64)
     join_s = np.empty(192, dtype=np.bool_)

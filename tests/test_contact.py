@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import blockdem as bd
-from blockdem.contact.broad import broad_phase
+from blockdem.contact.broad import _median, broad_phase
+from blockdem.contact.persist import _lower_bound
 from blockdem.state import BlockFlag, ContactKind
 
 
@@ -148,3 +149,19 @@ def test_shear_history_survives_corner_edge_to_corner_corner():
         changed += len(set(kinds)) > 1
     print(f"{len(history)} contacts tracked, {changed} changed kind with history kept")
     assert changed >= 1
+
+
+def test_median_is_numpys_to_the_bit(rng):
+    """broad_phase's cell size comes from _median: the same number as np.median, odd or
+    even counts, with ties."""
+    for _ in range(300):
+        n = int(rng.integers(1, 200))
+        values = np.round(rng.uniform(0, 5, n), int(rng.integers(0, 3)))
+        assert _median(values) == np.median(values)
+
+
+def test_lower_bound_is_searchsorted(rng):
+    keys = np.sort(rng.integers(0, 40, 60))
+    for key in range(-2, 43):
+        assert _lower_bound(keys, key) == np.searchsorted(keys, key)
+    assert _lower_bound(keys[:0], 5) == 0

@@ -50,6 +50,42 @@ def _cell_range(box, x0, y0, h, ncx, ncy):
 
 
 @njit(cache=True)
+def _median(values):
+    """np.median(values) of a non-empty array, to the last bit: the middle value, or the
+    mean of the two middle values, (a + b) / 2, as NumPy takes it.  Found by quickselect
+    on a copy, which numba compiles in a fraction of the time of its np.median."""
+    work = values.copy()
+    n = len(work)
+    k = n // 2
+    lo, hi = 0, n - 1
+    while lo < hi:               # Hoare partitions until work[k] is the k-th smallest
+        pivot = work[(lo + hi) // 2]
+        i, j = lo, hi
+        while i <= j:
+            while work[i] < pivot:
+                i += 1
+            while work[j] > pivot:
+                j -= 1
+            if i <= j:
+                work[i], work[j] = work[j], work[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            break
+    middle = work[k]
+    if n % 2:
+        return middle
+    below = work[0]              # work[:k] holds the k smallest: the largest of them
+    for q in range(1, k):
+        below = max(below, work[q])
+    return (below + middle) / 2
+
+
+@njit(cache=True)
 def broad_phase(bbox, flags):
     """Pairs (i < j) of live blocks whose boxes overlap, not both fixed.
 
@@ -75,7 +111,7 @@ def broad_phase(bbox, flags):
         gy1 = max(gy1, bbox[i, 3])
     if count < 2:
         return np.zeros((0, 2), dtype=np.int64)
-    h = 2.0 * np.median(sizes[:count])
+    h = 2.0 * _median(sizes[:count])
     while ((gx1 - gx0) / h + 1.0) * ((gy1 - gy0) / h + 1.0) > 4.0 * count + 16.0:
         h *= 1.5
     ncx = int((gx1 - gx0) / h) + 1

@@ -70,7 +70,7 @@ def match_contacts(old_key, old_feature, old_point, new_key, new_feature, new_po
             key = new_key[c]
             if rule == 1:
                 key = key - half if key % width >= half else key + half
-            k = np.searchsorted(sorted_key, key)
+            k = _lower_bound(sorted_key, key)
             if k < n_old and sorted_key[k] == key and not claimed[order[k]]:
                 if rule == 2 or old_feature[order[k]] == new_feature[c]:
                     source[c] = order[k]
@@ -79,10 +79,24 @@ def match_contacts(old_key, old_feature, old_point, new_key, new_feature, new_po
         if source[c] >= 0:
             continue
         pair = new_key[c] - new_key[c] % width
-        first = np.searchsorted(sorted_key, pair)
-        last = np.searchsorted(sorted_key, pair + width)
+        first = _lower_bound(sorted_key, pair)
+        last = _lower_bound(sorted_key, pair + width)
         source[c] = _claim_nearest(order[first:last], claimed, old_point, new_point[c], reach[c])
     return source
+
+
+@njit(cache=True)
+def _lower_bound(sorted_key, key):
+    """np.searchsorted(sorted_key, key): the first row whose key is >= key (a binary
+    search numba compiles in a fraction of the time of its searchsorted)."""
+    lo, hi = 0, len(sorted_key)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if sorted_key[mid] < key:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
 
 
 @njit(cache=True)
@@ -305,7 +319,8 @@ def patch_contacts(changed, changed_at, codes, floats, candidates, groups, joint
         r = source[c]
         if r >= 0:
             h_un0[c], h_us[c], h_fn[c], h_fs[c], h_state[c] = un0[r], us[r], fn[r], fs[r], state[r]
-    old_row.sort()
+    # sorted by argsort, which numba compiles for match_contacts anyway (no second sort)
+    old_row = old_row[np.argsort(old_row)]
     for r in old_row:
         row_of[slot[r]] = -1
     for c in range(count_new):
