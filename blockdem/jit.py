@@ -1,4 +1,5 @@
-"""Compiling the kernels: parallel kernels and their serial twins.
+"""Compiling the kernels: parallel kernels and their serial twins, and the notice of a
+first compilation.
 
 No stage of the cycle: the kernel modules declare their parallel kernels with
 `parallel` instead of `njit(cache=True, parallel=True)`, and Model steps a model that
@@ -16,12 +17,18 @@ computes in the same order as the parallel kernel on one thread, so the results 
 bit-identical.  It has a name of its own (`<kernel>_serial`), so numba caches it in
 files of its own: numba's cache index does not tell compile options apart.
 
+The first time blockdem's kernels run on a machine (or after an upgrade) numba compiles
+them, which takes far longer than the steps of a small model; `NOTICE` then goes to
+standard error, once per process.  numba broadcasts its "numba:compile" event only for a
+kernel it found no usable entry for in its cache, so the notice comes exactly when
+compiling starts, and never when the cache is warm.
 """
 
+import sys
 import types
 
 from numba import njit
-from numba.core import ir_utils
+from numba.core import event, ir_utils
 from numba.core.compiler import CompilerBase, DefaultPassBuilder
 from numba.core.compiler_machinery import FunctionPass, register_pass
 from numba.core.typed_passes import NopythonRewrites
@@ -70,3 +77,35 @@ def serial(kernel):
     bit-identical to the kernel on one thread, and quicker to compile."""
     return _TWINS[kernel]
 
+
+# The time the first run of a script compiles blockdem's kernels: that of the tunnel
+# example, measured by benchmarks/first_run.py (README gives the last figures).
+FIRST_COMPILE_SECONDS = 20
+NOTICE = (f"blockdem: compiling numba kernels for the first run on this machine (about "
+          f"{FIRST_COMPILE_SECONDS} s, once; later runs load them from the cache)")
+
+
+def is_kernel(dispatcher):
+    """Whether a numba dispatcher compiles a function of blockdem's."""
+    module = getattr(getattr(dispatcher, "py_func", None), "__module__", None) or ""
+    return module == "blockdem" or module.startswith("blockdem.")
+
+
+class FirstCompileNotice(event.Listener):
+    """Writes NOTICE to `stream` (standard error by default) when the first of
+    blockdem's kernels starts to compile, then never again."""
+
+    def __init__(self, stream=None):
+        self.stream = stream
+        self.said = False
+
+    def on_start(self, ev):
+        if not self.said and is_kernel(ev.data["dispatcher"]):
+            self.said = True
+            print(NOTICE, file=self.stream or sys.stderr, flush=True)
+
+    def on_end(self, ev):
+        pass
+
+
+event.register("numba:compile", FirstCompileNotice())

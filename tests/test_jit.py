@@ -1,15 +1,57 @@
-"""blockdem.jit: serial twins of the parallel kernels."""
+"""blockdem.jit: serial twins of the parallel kernels, and the notice of a first compile."""
 
 import hashlib
+import io
 import os
 import subprocess
 import sys
 
 import numpy as np
+from numba.core import event
 
 import blockdem as bd
 import blockdem.model
 from blockdem import jit
+
+
+def _compile_event(dispatcher):
+    return event.Event("numba:compile", event.EventStatus.START,
+                       data={"dispatcher": dispatcher, "args": (), "return_type": None})
+
+
+def test_notice_comes_once_and_only_for_blockdem_kernels():
+    out = io.StringIO()
+    notice = jit.FirstCompileNotice(out)
+
+    class Foreign:
+        @staticmethod
+        def py_func():
+            pass
+    Foreign.py_func.__module__ = "someone_else"
+
+    notice.on_start(_compile_event(Foreign))
+    assert out.getvalue() == ""
+    notice.on_start(_compile_event(bd.model.PARALLEL_KERNELS.narrow_phase))
+    notice.on_start(_compile_event(jit.serial(bd.model.PARALLEL_KERNELS.coulomb)))
+    assert out.getvalue() == jit.NOTICE + "\n"
+
+
+CALL_A_KERNEL = """
+import numpy as np
+from blockdem.contact.broad import max_travel
+z = np.zeros((1, 2))
+max_travel(z, np.zeros(1), z, np.zeros(1), np.zeros(1), np.zeros(1, dtype=np.int64))
+"""
+
+
+def test_notice_on_a_cold_cache_only(tmp_path):
+    """A process that compiles a kernel says so once; the next, which finds it in the
+    cache, says nothing."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    runs = [subprocess.run([sys.executable, "-c", CALL_A_KERNEL], env=env, capture_output=True,
+                           text=True, check=True).stderr for _ in range(2)]
+    assert runs[0].count(jit.NOTICE) == 1
+    assert jit.NOTICE not in runs[1]
 
 
 TWIN_MODULE = """
