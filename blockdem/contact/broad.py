@@ -139,7 +139,7 @@ def broad_phase(bbox, flags):
 
     # two passes (count the pairs, then write them), block by block so that the pairs
     # come sorted by their first block: the narrow phase then finds the vertices of the
-    # blocks it works on in cache (the cut numbers blocks row by row), 1.3x faster at 64k
+    # blocks it works on in cache (the cut numbers blocks row by row)
     n_pairs = 0
     pairs = np.empty((0, 2), dtype=np.int64)
     for sweep in range(2):

@@ -193,9 +193,9 @@ def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw, ed, el,
     polygons counter-clockwise), so that is the end of b's edge when a's edge starts at
     i and its start when a's edge ends there; the corner at the far end, against a's
     edge from i, is the other end of a shared segment, a touch of its own.  Nearness
-    alone cannot tell them apart: a short edge (a sliver's, under a large rounding) has
-    the corner centres of both its ends within `reach` of each other, and dropping the
-    far end's touch left the sliver on one point, free to topple."""
+    alone cannot tell them apart: both ends of a short edge (a sliver's, under a large
+    rounding) lie within `reach` of i, and a block stands on a shared segment only by
+    the contacts at both its ends."""
     for k in (edge, _next(edge, sb, eb)):
         if not convex[k]:
             continue
