@@ -25,10 +25,11 @@ from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from .energy import Ledger
 from .errors import BlockdemError
+from .jit import parallel
 from .state import BlockFlag
 
 _FIXED = int(BlockFlag.FIXED)
@@ -106,7 +107,7 @@ SleepLimits = namedtuple("SleepLimits", ("force", "speed", "steps"))
 AWAKE = SleepLimits(0.0, 0.0, 0)
 
 
-@njit(cache=True, parallel=True)
+@parallel
 def integrate(blocks, ext_force, ext_moment, inv_mass, inv_inertia, gravity, dt, alpha, mode,
               energy, sleep):
     """Advance every block one step in place; returns (max unbalanced force of the

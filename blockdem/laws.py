@@ -10,6 +10,7 @@ import numpy as np
 from numba import njit, prange
 
 from .energy import Ledger
+from .jit import parallel
 from .materials import JointColumn
 from .state import ContactState
 
@@ -34,7 +35,7 @@ _BONDS = int(Ledger.BONDS)
 OPENING_TOLERANCE = 1e-12
 
 
-@njit(cache=True, parallel=True)
+@parallel
 def coulomb(contacts, blocks, table, dt, viscous, energy, wake_speed):
     """Coulomb slip law for every contact, in place.
 

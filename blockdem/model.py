@@ -27,8 +27,9 @@ from .energy import Ledger, account, in_play, new_ledger
 from .errors import BlockdemError, GeometryError, InstabilityError, OverlapError, TimeStepError
 from .geometry import as_polygons_and_shapes, first_overlap
 from .integrate import (AWAKE, SAFETY_FACTOR, WAKE_FACTOR, Sleep, SleepLimits, damping_mode,
-                        integrate, mass_scaling, stable_dt)
-from .laws import coulomb, gather_forces
+                        mass_scaling, stable_dt)
+from .kernels import SERIAL, for_threads
+from .laws import gather_forces
 from .materials import Coulomb, JointColumn, Rock, checked_joints, joint_table
 from .progress import StageClock, Stepping, no_clock
 from .readout import Readout
@@ -97,6 +98,7 @@ class Model(Stages, Readout):
         self._blocks = Blocks()
         self._contacts = Contacts()
         self._lifecycle = ContactLifecycle()    # broad and narrow phase, and their buffers
+        self._kernels = self._lifecycle.kernels = SERIAL   # for the threads of each loop
         self._user_dt = None
         self._ratio = np.inf
         self._applied = 0.0         # mean applied force of the last step (N), for sleeping
@@ -319,7 +321,7 @@ class Model(Stages, Readout):
         self._check_histories()
         self._keep_good()
         with Stepping(steps, "cycle", self._show(progress, steps),
-                      self._thread_count()) as stepping:
+                      self._loop_threads()) as stepping:
             for _ in range(steps):
                 self._cycle(dt, self.damping)
                 if stepping.tick(self.time):
@@ -347,7 +349,7 @@ class Model(Stages, Readout):
         placed = self.step == 0 and self._insitu is None   # nothing solved or run before
         try:
             with Stepping(steps, "run", self._show(progress, steps),
-                          self._thread_count()) as stepping:
+                          self._loop_threads()) as stepping:
                 for _ in range(steps):
                     self._cycle(dt, alpha)
                     if placed:   # once, after the first step's laws
@@ -411,7 +413,7 @@ class Model(Stages, Readout):
         self._sleep_cap = None
         try:
             with Stepping(None, "solve", self._show(progress, max_steps),
-                          self._thread_count()) as stepping:
+                          self._loop_threads()) as stepping:
                 while steps < max_steps and not converged:
                     self._cycle(dt, alpha, inv_mass, inv_inertia)
                     history[steps] = self._ratio
@@ -497,6 +499,13 @@ class Model(Stages, Readout):
         live = int(np.count_nonzero((self._blocks.flags & int(BlockFlag.REMOVED)) == 0))
         return numba.config.NUMBA_NUM_THREADS if live >= PARALLEL_MIN_BLOCKS else 1
 
+    def _loop_threads(self):
+        """Threads for the next loop (_thread_count), and the kernels for them: the
+        serial twins on one thread (blockdem.kernels)."""
+        threads = self._thread_count()
+        self._kernels = self._lifecycle.kernels = for_threads(threads)
+        return threads
+
     def _show(self, progress, steps):
         """Whether to show a bar: the call's choice, else the model's, else for long loops
         on a terminal."""
@@ -546,7 +555,7 @@ class Model(Stages, Readout):
         blocks, contacts = b.arrays(), c.arrays()
         sleep = self._sleep_limits(dt)      # scaled by the skin of the last listing
         # 3. contact laws
-        deepest = coulomb(contacts, blocks, table, dt, self.viscous, self._ledger,
+        deepest = self._kernels.coulomb(contacts, blocks, table, dt, self.viscous, self._ledger,
                           WAKE_FACTOR * sleep.speed)
         clock("law")
         # 4. sum forces onto blocks
@@ -554,7 +563,7 @@ class Model(Stages, Readout):
         clock("sum")
         # 5. external loads, and integrate motion
         ext_force, ext_moment = self._external_loads()
-        worst, applied, worst_asleep = integrate(blocks, ext_force, ext_moment, inv_mass,
+        worst, applied, worst_asleep = self._kernels.integrate(blocks, ext_force, ext_moment, inv_mass,
                                                  inv_inertia, self.gravity, dt, alpha, mode,
                                                  self._ledger, sleep)
         self._applied = applied
@@ -661,8 +670,8 @@ class Model(Stages, Readout):
     STATE_SAVED = ("gravity", "rounding", "joints", "damping", "damping_mode", "viscous",
                    "sleep", "time", "step", "_blocks", "_contacts", "_lifecycle", "_user_dt",
                    "_ratio", "_applied", "_histories", "_insitu", "_relax", "_ledger")
-    STATE_SKIPPED = ("_good", "progress", "threads", "_stage_times", "_clock", "_table_key",
-                     "_table_cache", "_sleep_cap", "_ratio_awake", "_trace")
+    STATE_SKIPPED = ("_good", "progress", "threads", "_kernels", "_stage_times", "_clock",
+                     "_table_key", "_table_cache", "_sleep_cap", "_ratio_awake", "_trace")
 
     def export_state(self):
         """Everything this model needs to go on, as {"arrays": {name: ndarray},

@@ -15,10 +15,9 @@ from ..laws import OPENING_TOLERANCE
 from ..materials import bondable
 from ..state import BlockFlag
 from .broad import broad_phase, max_travel, update_bbox
-from .narrow import (NarrowRows, corner_candidates, edge_frames, narrow_phase, narrow_rows,
-                     place_vertices)
-from .persist import (bond_strengthened, carry_slots, compact, contact_keys, inherit, key_width,
-                      match_contacts, patch_contacts, put_geometry, slot_rows)
+from .narrow import NarrowRows, corner_candidates, edge_frames, narrow_rows
+from .persist import (bond_strengthened, carry_slots, contact_keys, inherit, key_width,
+                      match_contacts, patch_contacts, slot_rows)
 
 # Verlet skin of the broad phase, as a fraction of the median block size.
 SKIN_FRACTION = 0.1
@@ -38,9 +37,11 @@ SAVED = ("pairs", "candidates", "groups", "broad_pos", "broad_angle", "codes", "
 class ContactLifecycle:
     """The broad and narrow phases and the contacts' lifecycle between them.
 
-    skin  : m, Verlet skin (SKIN_FRACTION of the median block size at the last listing)
-    touch : m, the gap below which two blocks count as touching (round-off of shared
-            edges cut from one polygon)
+    skin    : m, Verlet skin (SKIN_FRACTION of the median block size at the last listing)
+    touch   : m, the gap below which two blocks count as touching (round-off of shared
+              edges cut from one polygon)
+    kernels : the parallel kernels it calls, or their serial twins (blockdem.kernels:
+              Model sets them for the threads of each loop)
     """
 
     # Contacts that are the same as last step's keep their rows (narrow phase); off only
@@ -60,6 +61,7 @@ class ContactLifecycle:
         self.skin = 0.0
         self.touch = OPENING_TOLERANCE
         self._edges = None          # edge directions (own frame, world) and lengths
+        self.kernels = None         # blockdem.kernels.Kernels, set by Model
 
     # ------------------------------------------------------------ what Model tells it
     def blocks_changed(self):
@@ -126,14 +128,16 @@ class ContactLifecycle:
             self.row_of = slot_rows(contacts.slot, 2 * k)
         before = contacts.n
         rows = contacts.arrays()
-        changed = narrow_phase(self.candidates, self.groups, self.geometry(blocks),
-                               blocks.arrays(), tol, self.out, sleep_steps, not in_place,
-                               self.row_of if in_place else self.out.codes,   # (unread if not)
-                               rows)
+        changed = self.kernels.narrow_phase(
+            self.candidates, self.groups, self.geometry(blocks), blocks.arrays(), tol, self.out,
+            sleep_steps, not in_place,
+            self.row_of if in_place else self.out.codes,   # (unread if not)
+            rows)
         if not (in_place and self._patch(blocks, contacts, table, changed, tol)):
             if in_place:        # the unchanged contacts' new geometry is in their rows
-                put_geometry(contacts.slot, contacts.normal, contacts.point, contacts.gap,
-                             contacts.length, self.out.changed_at, self.out.floats)
+                self.kernels.put_geometry(contacts.slot, contacts.normal, contacts.point,
+                                          contacts.gap, contacts.length, self.out.changed_at,
+                                          self.out.floats)
             self._relist_contacts(blocks, contacts, table, tol)
         if contacts.n != before:
             contacts.force[:] = 0.0      # the law writes every row before anyone reads it
@@ -165,8 +169,8 @@ class ContactLifecycle:
         old = contacts.arrays()
         names = ("a", "b", "corner", "feature", "kind", "sub", "slot", "material", "normal",
                  "point", "gap", "length")
-        rows = dict(zip(names, compact(self.out.codes, self.out.floats, self.candidates,
-                                       b.joint)))
+        rows = dict(zip(names, self.kernels.compact(self.out.codes, self.out.floats,
+                                                    self.candidates, b.joint)))
         n = len(rows["a"])
         for name in ("un0", "us", "fn", "fs"):
             rows[name] = np.empty(n)
@@ -210,8 +214,8 @@ class ContactLifecycle:
         """World vertices and edge directions where the blocks are now."""
         b = blocks
         local, world, _ = self.edges(b)
-        place_vertices(b.pos, b.angle, b.vert_local, b.core_local, b.vert_start, b.vert_world,
-                       b.core_world, local, world)
+        self.kernels.place_vertices(b.pos, b.angle, b.vert_local, b.core_local, b.vert_start,
+                                    b.vert_world, b.core_world, local, world)
 
     def _travel(self, blocks):
         b = blocks

@@ -18,6 +18,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
+from ..jit import parallel
 from ..state import BlockFlag, ContactKind
 
 _DISC = int(BlockFlag.DISC)
@@ -42,12 +43,16 @@ def narrow_rows(k):
     """NarrowRows for k candidates (contents undefined)."""
     return NarrowRows(np.empty(2 * k, dtype=np.int64), np.zeros((2 * k, 6)),
                       np.empty(k, dtype=np.int64), np.empty(k, dtype=np.uint8))
-# The helpers below are inlined by numba itself (inline='always'): a call left to LLVM
-# passes each array with an atomic reference count, which made the narrow phase 1.8x
-# slower on one thread and kept two threads from scaling.
 
 
-@njit(cache=True, parallel=True)
+# Helpers that take arrays are inlined by numba itself (inline='always'): a call passes
+# each array with a reference count, incremented and decremented atomically.  numba
+# compiles an inlined helper again at every call site, so the hot path holds one copy
+# of each, and the rare paths call a compiled copy (_touch_apart, _nearest_apart).
+# Helpers of scalars alone are plain calls, which LLVM inlines.
+
+
+@parallel
 def place_vertices(pos, angle, vert_local, core_local, vert_start, vert_world, core_world,
                    edge_local, edge_world):
     """World coordinates of polygon and core vertices (m) and the directions of their
@@ -106,17 +111,17 @@ def _param(cx, cy, j, cw, ed, el):
     return ((cx - cw[j, 0]) * ed[j, 2] + (cy - cw[j, 1]) * ed[j, 3]) / el[j, 1]
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _interior(t):
     return END_TOLERANCE < t < 1.0 - END_TOLERANCE
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _next(v, start, end):
     return v + 1 if v + 1 < end else start
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _prev(v, start, end):
     return v - 1 if v > start else end - 1
 
@@ -182,7 +187,14 @@ def _nearest_back(k, sa, ea, a_disc, cw, ed, el, candidates, near, g0, g1):
     for q in range(g0, g1):
         if candidates[q, 2] == k:
             return near[q] % 2, near[q] // 2
-    return _nearest(cw[k, 0], cw[k, 1], sa, ea, a_disc, cw, ed, el)
+    return _nearest_apart(cw[k, 0], cw[k, 1], sa, ea, a_disc, cw, ed, el)
+
+
+@njit(cache=True)
+def _nearest_apart(cx, cy, sb, eb, b_disc, cw, ed, el):
+    """_nearest as a function of its own, for the few back-queries the pair's candidates
+    do not answer: _touch, inlined twice, keeps no copy of it."""
+    return _nearest(cx, cy, sb, eb, b_disc, cw, ed, el)
 
 
 @njit(cache=True, inline='always')
@@ -196,9 +208,9 @@ def _crossed(i, edge, cx, cy, reach, sa, ea, sb, eb, a_disc, convex, cw, ed, el,
     polygons counter-clockwise), so that is the end of b's edge when a's edge starts at
     i and its start when a's edge ends there; the corner at the far end, against a's
     edge from i, is the other end of a shared segment, a touch of its own.  Nearness
-    alone cannot tell them apart: a short edge (a sliver's, under a large rounding) has
-    the corner centres of both its ends within `reach` of each other, and dropping the
-    far end's touch left the sliver on one point, free to topple."""
+    alone cannot tell them apart: both ends of a short edge (a sliver's, under a large
+    rounding) lie within `reach` of i, and a block stands on a shared segment only by
+    the contacts at both its ends."""
     for k in (edge, _next(edge, sb, eb)):
         if not convex[k]:
             continue
@@ -269,31 +281,37 @@ def _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
             return _NONE                       # b reports it, corner against a's edge
         if back_feature == i and ia > ib:
             return _NONE                       # mutual corner-corner: the lower id keeps it
-    # contact length: half the overlap of each edge at this corner with b's edge(s)
+    # contact length: half the overlap of each edge at this corner (ip into it, i out of
+    # it) with b's edge; at a corner-corner touch, the larger with b's two edges there
     length = 0.0
     if not (a_disc or b_disc):
         ip = _prev(i, sa, ea)
         vw = vert_world
+        kp = _prev(feature, sb, eb)
+        share_ip = 0.0
+        for e in (ip, i):
+            share = _shared_length(vw, ed, el, e, feature)
+            if kind == _CC:
+                share = max(_shared_length(vw, ed, el, e, kp), share)
+            if e == ip:
+                share_ip = share
+        length = 0.5 * (share_ip + share)
         if kind == _CE:
-            length = 0.5 * (_shared_length(vw, ed, el, ip, feature)
-                            + _shared_length(vw, ed, el, i, feature))
             # the edge beyond a reflex corner of b that the corner also touches, without
             # a contact of its own (its foot lies past that edge's end), lends its share
             # too: else a corner nested in a nearly flat reflex corner (both faces of a
             # joint with a vertex at the same place) carries one edge's share or the
             # other's as the nearer edge flips, and its force jumps with no work done
-            for edge in (_prev(feature, sb, eb), _next(feature, sb, eb)):
-                reflex = feature if edge != _next(feature, sb, eb) else edge
+            kn = _next(feature, sb, eb)
+            for edge in (kp, kn):
+                reflex = feature if edge != kn else edge
                 if (convex[reflex] or _interior(_param(cx, cy, edge, cw, ed, el))
                         or _side(cx, cy, edge, cw, ed) - ra - rb > tol):
                     continue
-                length += 0.5 * (_shared_length(vw, ed, el, ip, edge)
-                                 + _shared_length(vw, ed, el, i, edge))
-        else:
-            kp = _prev(feature, sb, eb)
-            length = 0.5 * (
-                max(_shared_length(vw, ed, el, ip, kp), _shared_length(vw, ed, el, ip, feature))
-                + max(_shared_length(vw, ed, el, i, kp), _shared_length(vw, ed, el, i, feature)))
+                lent = 0.0
+                for e in (ip, i):
+                    lent += _shared_length(vw, ed, el, e, edge)
+                length += 0.5 * lent
         length = max(length, corner_length[i])
     elif a_disc:
         length = corner_length[i]
@@ -306,6 +324,15 @@ def _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
     py = cy - ny * (ra + 0.5 * gap)
     along = (vert_world[i, 0] - px) * -ny + (vert_world[i, 1] - py) * nx
     return 2 * feature + kind, nx, ny, px - ny * along, py + nx * along, gap, length
+
+
+@njit(cache=True)
+def _touch_apart(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
+                 corner_length, radius, flags, tol, candidates, near, g0, g1):
+    """_touch as a function of its own, for the rare second contact of a corner nested in
+    a reflex corner: narrow_phase inlines _touch once, for the first."""
+    return _touch(ia, ib, i, kind, feature, vert_start, cw, vert_world, ed, el, convex,
+                  corner_length, radius, flags, tol, candidates, near, g0, g1)
 
 
 @njit(cache=True)
@@ -383,7 +410,7 @@ def _put_row(touch, r, out_f):
     out_f[r, 3], out_f[r, 4], out_f[r, 5] = touch[4], touch[5], touch[6]
 
 
-@njit(cache=True, parallel=True)
+@parallel
 def narrow_phase(candidates, groups, geometry, blocks, tol, out, sleep_steps, everything,
                  row_of, contacts):
     """This step's contacts of the candidate corners: gap below `tol` (m), written into
@@ -465,9 +492,9 @@ def narrow_phase(candidates, groups, geometry, blocks, tol, out, sleep_steps, ev
                     if convex[reflex] or edge == feature:
                         continue
                     if _interior(_param(cx, cy, edge, cw, ed, el)):
-                        touch = _touch(ia, ib, i, _CE, edge, vert_start, cw, vert_world, ed, el,
-                                       convex, corner_length, radius, flags, tol, candidates,
-                                       near, g0, g1)
+                        touch = _touch_apart(ia, ib, i, _CE, edge, vert_start, cw, vert_world, ed,
+                                             el, convex, corner_length, radius, flags, tol,
+                                             candidates, near, g0, g1)
                         if touch[0] >= 0:
                             second = touch
             same = first[0] == out_code[2 * k] and second[0] == out_code[2 * k + 1]

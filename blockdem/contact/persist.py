@@ -23,6 +23,7 @@ ContactLifecycle.strengthened).
 import numpy as np
 from numba import njit, prange
 
+from ..jit import parallel
 from ..materials import JointColumn
 from ..state import BlockFlag, ContactState
 
@@ -80,7 +81,7 @@ def match_contacts(old_key, old_feature, old_point, new_key, new_feature, new_po
             key = new_key[c]
             if rule == 1:
                 key = key - half if key % width >= half else key + half
-            k = np.searchsorted(sorted_key, key)
+            k = _lower_bound(sorted_key, key)
             if k < n_old and sorted_key[k] == key and not claimed[order[k]]:
                 if rule == 2 or old_feature[order[k]] == new_feature[c]:
                     source[c] = order[k]
@@ -89,10 +90,24 @@ def match_contacts(old_key, old_feature, old_point, new_key, new_feature, new_po
         if source[c] >= 0:
             continue
         pair = new_key[c] - new_key[c] % width
-        first = np.searchsorted(sorted_key, pair)
-        last = np.searchsorted(sorted_key, pair + width)
+        first = _lower_bound(sorted_key, pair)
+        last = _lower_bound(sorted_key, pair + width)
         source[c] = _claim_nearest(order[first:last], claimed, old_point, new_point[c], reach[c])
     return source
+
+
+@njit(cache=True)
+def _lower_bound(sorted_key, key):
+    """np.searchsorted(sorted_key, key): the first row whose key is >= key (a binary
+    search numba compiles in a fraction of the time of its searchsorted)."""
+    lo, hi = 0, len(sorted_key)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if sorted_key[mid] < key:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
 
 
 @njit(cache=True)
@@ -151,7 +166,7 @@ def carry_slots(old_slot, old_feature, old_point, new_slot, new_feature, new_poi
 _CHUNK = 4096
 
 
-@njit(cache=True, parallel=True)
+@parallel
 def put_geometry(slot, normal, point, gap, length, changed_at, floats):
     """The geometry of the contacts of unchanged candidates (changed_at[k] = 0) back
     into their rows of narrow_phase's output, which then holds it only for the changed
@@ -165,7 +180,7 @@ def put_geometry(slot, normal, point, gap, length, changed_at, floats):
         floats[r, 4], floats[r, 5] = gap[c], length[c]
 
 
-@njit(cache=True, parallel=True)
+@parallel
 def compact(codes, floats, candidates, joint):
     """The rows of narrow_phase's output that hold a contact, as contact arrays:
     (a, b, corner, feature, kind, sub, slot, material, normal, point, gap, length);
@@ -372,7 +387,8 @@ def patch_contacts(changed, out, candidates, groups, blocks, tol, row_of, n, row
         r = source[c]
         if r >= 0:
             h_un0[c], h_us[c], h_fn[c], h_fs[c], h_state[c] = un0[r], us[r], fn[r], fs[r], state[r]
-    old_row.sort()
+    # sorted by argsort, which numba compiles for match_contacts anyway (no second sort)
+    old_row = old_row[np.argsort(old_row)]
     for r in old_row:
         row_of[slot[r]] = -1
     for c in range(count_new):
