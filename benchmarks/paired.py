@@ -42,6 +42,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from machine import load
+
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 SCENES = ("rock", "wall")
@@ -236,15 +238,6 @@ def compare(rate, windows):
             "ratio_of_medians": statistics.median(n) / statistics.median(o),
             "best_ratio": max(n) / max(o),               # fastest window of each
             "old_range": max(o) / min(o) - 1.0}          # the old code against itself
-
-
-def load():
-    """1-minute load average (other work on the machine slows every figure)."""
-    try:
-        with open("/proc/loadavg") as f:
-            return float(f.read().split()[0])
-    except OSError:
-        return None
 
 
 def summary(rows):

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 import blockdem as bd
+from machine import load, machine  # noqa: F401  (the benchmarks read them here)
 
 SPACING = 0.8                 # joint spacing of the rock mass (m)
 DIPS = (30.0, 120.0)          # its two joint sets (deg)
@@ -123,26 +124,3 @@ def incline_model(kn=1e10, ks=None, rounding=None, theta=THETA, phi=PHI):
 
 
 # ---------------------------------------------------------------- machine
-def machine():
-    """What the figures were measured on: cores, CPU model, load at the time."""
-    import os
-    import platform
-
-    cpu = platform.processor() or "?"
-    try:
-        with open("/proc/cpuinfo") as f:
-            names = [line.split(":", 1)[1].strip() for line in f if line.startswith("model name")]
-        cpu = names[0] if names else cpu
-    except OSError:
-        pass
-    return {"nproc": os.cpu_count(), "cpu": cpu, "python": platform.python_version(),
-            "load": load()}
-
-
-def load():
-    """1-minute load average (other work on the machine slows every figure)."""
-    try:
-        with open("/proc/loadavg") as f:
-            return float(f.read().split()[0])
-    except OSError:
-        return None

@@ -8,13 +8,12 @@ module knows the file, not the model: it imports nothing of `model`.
 """
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from .errors import BlockdemError
+from .files import atomic_write
 from .state import BlockFlag
 
 # Version of the checkpoint layout; bump when a change means an older blockdem cannot
@@ -35,7 +34,7 @@ def save(path, state):
                                    dtype=np.uint8)
     arrays["format_version"] = np.int64(FORMAT)
     arrays["blockdem_version"] = np.array(__version__)
-    _atomic_file(path, lambda f: np.savez(f, **arrays))
+    atomic_write(path, lambda tmp: _write_npz(tmp, arrays), sync=True)
     return path
 
 
@@ -142,29 +141,7 @@ def _plain(value):
     raise TypeError(f"{type(value).__name__} cannot go into a checkpoint's metadata")
 
 
-def umask_mode(tmp):
-    """Give `tmp`, a file of tempfile.mkstemp (mode 0600, private), the mode open() would
-    have given it: 0666 less the process's umask, so the moved file is as readable as
-    any other the user writes."""
-    mask = os.umask(0o022)      # reading the umask means setting it: put it straight back
-    os.umask(mask)
-    os.chmod(tmp, 0o666 & ~mask)
-
-
-def _atomic_file(path, write):
-    """Call write(file) on a binary temporary file beside `path`, then move it into place
-    with the mode the umask gives; on any failure the temporary file goes and `path` is
-    untouched."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        umask_mode(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+def _write_npz(tmp, arrays):
+    """np.savez into the file `tmp` as it is named (given a name, np.savez adds .npz)."""
+    with open(tmp, "wb") as f:
+        np.savez(f, **arrays)

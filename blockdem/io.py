@@ -17,15 +17,13 @@ What a VTU file holds (cell `kind` 0 = block, 1 = contact):
   force (N, 3 components: force on block a), gap (m), state (ContactState bits).
 """
 
-import os
-import tempfile
 import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
-from .checkpoint import umask_mode
+from .files import atomic_write
 from .errors import BlockdemError
 
 # Sides of the polygon that stands for a disc in output files and figures.
@@ -122,7 +120,7 @@ def write_vtu(model, path, disc_sides=DISC_SIDES):
             parts.append(contact[name] if name in contact else _blank(block[name], len(contacts)))
         cell_data[name] = parts
     mesh = meshio.Mesh(points, cells, cell_data=cell_data if cells else {})
-    _atomic(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
+    atomic_write(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"), suffix=".vtu")
     return path
 
 
@@ -174,22 +172,6 @@ def _xyz(v):
     return out
 
 
-def _atomic(path, write):
-    """Call write(tmp_path) on a temporary file beside `path`, then move it into place
-    with the mode the umask gives (checkpoint.umask_mode)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        umask_mode(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
 class VTUSeries:
     """A time series of VTU files and the .pvd collection ParaView opens as one dataset.
 
@@ -228,7 +210,7 @@ class VTUSeries:
         file = f"{self.name}_{len(self.datasets):04d}.vtu"
         path = write_vtu(model, self.folder / file)
         self.datasets.append((t, file))
-        _atomic(self.pvd, lambda tmp: _write_pvd(tmp, self.datasets))
+        atomic_write(self.pvd, lambda tmp: _write_pvd(tmp, self.datasets), suffix=".pvd")
         return path
 
     def __len__(self):

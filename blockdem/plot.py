@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import BlockdemError
-from .io import _atomic, block_outlines, contact_segments
+from .files import atomic_write
+from .io import block_outlines, contact_segments
 from .state import ContactState
 from .stress import principal
 
@@ -339,6 +340,6 @@ def save_figure(fig_or_ax, path, dpi=120):
     path = Path(path)
     if not path.suffix:
         path = path.with_suffix(".png")
-    _atomic(path, lambda tmp: fig.savefig(tmp, dpi=dpi, bbox_inches="tight",
-                                          format=path.suffix[1:].lower()))
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, bbox_inches="tight",
+                                               format=path.suffix[1:].lower()))
     return path
