@@ -548,24 +548,25 @@ class Model(Stages, Readout):
         b, c, table, clock = self._blocks, self._contacts, self._table(), self._clock
         if inv_mass is None:
             inv_mass, inv_inertia = b.inv_mass, b.inv_inertia
-        rule, mode = self._sleep_rule(), damping_mode(self.damping_mode)
+        # the mode as a plain int: an IntEnum argument makes each call of the kernel slower
+        rule, mode = self._sleep_rule(), int(damping_mode(self.damping_mode))
         # 1-2. contacts: broad phase when some block may have closed the skin since the
         # last one, then the narrow phase: this step's contacts, continuing the histories
         self._lifecycle.update(b, c, table, 0 if rule is None else rule.steps, clock)
         blocks, contacts = b.arrays(), c.arrays()
         sleep = self._sleep_limits(dt)      # scaled by the skin of the last listing
         # 3. contact laws
-        deepest = self._kernels.coulomb(contacts, blocks, table, dt, self.viscous, self._ledger,
-                          WAKE_FACTOR * sleep.speed)
+        deepest = self._kernels.coulomb(contacts, blocks, table, dt, self.viscous,
+                                        self._ledger, WAKE_FACTOR * sleep.speed)
         clock("law")
         # 4. sum forces onto blocks
         gather_forces(contacts, blocks)
         clock("sum")
         # 5. external loads, and integrate motion
         ext_force, ext_moment = self._external_loads()
-        worst, applied, worst_asleep = self._kernels.integrate(blocks, ext_force, ext_moment, inv_mass,
-                                                 inv_inertia, self.gravity, dt, alpha, mode,
-                                                 self._ledger, sleep)
+        worst, applied, worst_asleep = self._kernels.integrate(
+            blocks, ext_force, ext_moment, inv_mass, inv_inertia, self.gravity, dt, alpha, mode,
+            self._ledger, sleep)
         self._applied = applied
         self._lifecycle.place_vertices(b)
         self.time += dt
